@@ -1,0 +1,7 @@
+# Contour of one thick muscle strand in the shoulder plane (z = 0) [m].
+# Points run from the origin O to the insertion I.
+std_msgs/Header header
+string name
+geometry_msgs/Point[] centerline
+geometry_msgs/Point[] outer_boundary   # boundary away from the surface
+geometry_msgs/Point[] inner_boundary   # boundary on the surface side

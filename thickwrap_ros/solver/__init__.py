@@ -1,0 +1,1 @@
+"""Pure solver of continuous thick-muscle wrapping in the plane (no ROS imports)."""

@@ -1,0 +1,116 @@
+"""How the muscle ends and the strain depend on the driver p and the fourth unknown q.
+
+The constraints of Eq. (6.33)-(6.36) have four equations. Three unknowns are always
+(s_OA, sigma_A, sigma_B); the fourth, q, and the driver p depend on the scenario
+(end of section 6.4: the inputs can be exchanged):
+
+- ``HumerusDrive``: p = humerus angle theta, q = strain eps. O is fixed, I sits on a
+  circle of radius |JI| about the joint centre J. This is how the node runs.
+- ``StrainDrive``: p = strain eps, q = slider coordinate of I on a prismatic joint.
+  O is fixed (section 5.5) or moves on a line at ds_O/deps (section 6.5, Eq. 6.51).
+- ``CrankSliderDrive``: p = crank angle, q = slider coordinate of I, eps fixed.
+  O moves on a circle, I slides on a line (section 4.5, constant length).
+
+``evaluate`` returns positions and their derivatives with respect to p and q.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+Vec = tuple[float, float]
+
+
+class DriveState(NamedTuple):
+    o: Vec
+    do_dp: Vec
+    do_dq: Vec
+    i: Vec
+    di_dp: Vec
+    di_dq: Vec
+    eps: float
+    deps_dp: float
+    deps_dq: float
+
+
+ZERO: Vec = (0.0, 0.0)
+
+
+def _unit(v: Vec, name: str) -> Vec:
+    n = math.hypot(*v)
+    if not (math.isfinite(n) and n > 0.0):
+        raise ValueError(f'{name} must be a finite non-zero vector, got {v!r}')
+    return (v[0] / n, v[1] / n)
+
+
+@dataclass(frozen=True)
+class HumerusDrive:
+    """I = J + |JI| (-sin theta, -cos theta): theta is the angle of J->I from the
+    downward vertical, positive toward -x (abduction in the thesis frame)."""
+
+    o: Vec
+    j: Vec
+    length_ji: float
+    driver_name = 'theta'
+    unknown_name = 'strain'
+
+    def insertion(self, theta: float) -> Vec:
+        L = self.length_ji
+        return (self.j[0] - L * math.sin(theta), self.j[1] - L * math.cos(theta))
+
+    def evaluate(self, p: float, q: float) -> DriveState:
+        L = self.length_ji
+        c, s = math.cos(p), math.sin(p)
+        return DriveState(self.o, ZERO, ZERO,
+                          (self.j[0] - L * s, self.j[1] - L * c), (-L * c, L * s), ZERO,
+                          q, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class StrainDrive:
+    """Strain as driver; I on a prismatic joint I = i0 + q i_dir; O = o0 + eps rate_o o_dir."""
+
+    o0: Vec
+    i0: Vec
+    i_dir: Vec = (0.0, 1.0)
+    o_dir: Vec = (1.0, 0.0)
+    rate_o: float = 0.0
+    driver_name = 'strain'
+    unknown_name = 'slider'
+
+    def __post_init__(self):
+        object.__setattr__(self, 'i_dir', _unit(self.i_dir, 'StrainDrive.i_dir'))
+        object.__setattr__(self, 'o_dir', _unit(self.o_dir, 'StrainDrive.o_dir'))
+
+    def evaluate(self, p: float, q: float) -> DriveState:
+        ox, oy = self.o_dir
+        ix, iy = self.i_dir
+        r = self.rate_o
+        return DriveState((self.o0[0] + p * r * ox, self.o0[1] + p * r * oy), (r * ox, r * oy), ZERO,
+                          (self.i0[0] + q * ix, self.i0[1] + q * iy), ZERO, (ix, iy),
+                          p, 1.0, 0.0)
+
+
+@dataclass(frozen=True)
+class CrankSliderDrive:
+    """O = centre + radius (cos p, sin p); I = i0 + q i_dir; constant strain."""
+
+    centre: Vec
+    radius: float
+    i0: Vec
+    i_dir: Vec = (1.0, 0.0)
+    strain: float = 0.0
+    driver_name = 'crank'
+    unknown_name = 'slider'
+
+    def __post_init__(self):
+        object.__setattr__(self, 'i_dir', _unit(self.i_dir, 'CrankSliderDrive.i_dir'))
+
+    def evaluate(self, p: float, q: float) -> DriveState:
+        c, s = math.cos(p), math.sin(p)
+        R = self.radius
+        ix, iy = self.i_dir
+        return DriveState((self.centre[0] + R * c, self.centre[1] + R * s), (-R * s, R * c), ZERO,
+                          (self.i0[0] + q * ix, self.i0[1] + q * iy), ZERO, (ix, iy),
+                          self.strain, 0.0, 0.0)

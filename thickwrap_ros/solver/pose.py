@@ -1,0 +1,222 @@
+"""Solving one pose at position level, and what a solved pose tells.
+
+``Model.solve`` runs a Newton iteration on the four constraints of Eq. (6.33)-(6.36) with
+the analytic Jacobian of ``constraints.py`` (the "iteration" method of Tables 5.1 and 6.1).
+Without a starting guess it starts from the thin string (two tangent lines and the arc,
+exact when b = 0) and follows the thickness up in a continuation b -> t b, t: 0 -> 1.
+
+Every solved ``Pose`` carries the velocity-level solution dz/dp = -G_z^-1 G_p
+(Eq. 6.45, 6.51), from which the moment arm r = -dl/dtheta is taken: it is the
+implicit-function derivative of the position-level solution, not a finite difference.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import constraints, wrap
+from .profile import Profile
+from .surface import Surface
+
+#: Newton stops when max|g| <= NEWTON_TOL * l0.
+NEWTON_TOL = 1e-12
+NEWTON_MAX_ITER = 30
+#: Smallest thickness-continuation step before a cold solve gives up.
+MIN_CONTINUATION_STEP = 1.0 / 256
+CONTINUATION_STEPS = 4
+
+
+class SolveError(RuntimeError):
+    """The constraints could not be satisfied at this pose."""
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A solved configuration. Lengths in the units of the model (SI in the node)."""
+
+    p: float                 # driver value (theta [rad] for the humerus drive)
+    s_oa: float
+    sigma_a: float
+    sigma_b: float
+    q: float                 # fourth unknown (strain for the humerus drive)
+    s_ob: float
+    strain: float
+    length: float            # l = l0 (1 + eps)
+    wrap_angle: float        # phi_B - phi_A, rotation of the surface normal [rad]
+    dz_dp: tuple             # d(s_OA, sigma_A, sigma_B, q)/dp, velocity level
+    dlength_dp: float        # dl/dp from the velocity-level equations
+    residual: float          # max |g| at the solution
+    iterations: int
+    o: tuple
+    i: tuple
+    e_cb: tuple              # unit direction of the free line B -> I
+    r_b: tuple               # centerline point B
+    in_contact: bool = True
+
+    @property
+    def z(self) -> np.ndarray:
+        return np.array([self.s_oa, self.sigma_a, self.sigma_b, self.q])
+
+    @property
+    def s_ab(self) -> float:
+        return self.s_ob - self.s_oa
+
+    @property
+    def s_bi(self) -> float:
+        return self.length - self.s_ob
+
+
+@dataclass(frozen=True)
+class Model:
+    """A thick muscle (profile) over a convex surface with ends given by a drive."""
+
+    surface: Surface
+    profile: Profile
+    drive: object
+    tol: float = NEWTON_TOL
+    max_iter: int = NEWTON_MAX_ITER
+    _cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    # ------------------------------------------------------------------ Newton
+    def newton(self, z0, p: float, profile: Profile | None = None, max_iter: int | None = None):
+        """Damped Newton on g(z, p) = 0. Returns (z, evaluation, iterations)."""
+        prof = profile or self.profile
+        tol = self.tol * prof.l0
+        z = np.array(z0, dtype=float)
+        ev = constraints.evaluate(self.surface, prof, self.drive, z, p)
+        norm = float(np.max(np.abs(ev.g)))
+        for it in range(1, (max_iter or self.max_iter) + 1):
+            if norm <= tol:
+                return z, ev, it - 1
+            try:
+                dz = np.linalg.solve(ev.G_z, -ev.g)
+            except np.linalg.LinAlgError as exc:
+                raise SolveError(f'singular constraint Jacobian: {exc}') from exc
+            step = 1.0
+            while True:
+                zt = z + step * dz
+                try:
+                    evt = constraints.evaluate(self.surface, prof, self.drive, zt, p)
+                    nt = float(np.max(np.abs(evt.g)))
+                except (ArithmeticError, ValueError):
+                    nt = math.inf
+                if nt < norm or step < 1e-3:
+                    break
+                step *= 0.5
+            if not math.isfinite(nt):
+                raise SolveError('Newton step left the domain of the model')
+            z, ev, norm = zt, evt, nt
+        if norm <= tol:
+            return z, ev, self.max_iter
+        raise SolveError(f'Newton did not converge: max|g| = {norm:.3e} after {self.max_iter} iterations')
+
+    # --------------------------------------------------------------- cold solve
+    def thin_guess(self, p: float, q_guess: float | None = None) -> np.ndarray:
+        """Unknowns of the thin string: tangent points from O and to I, arc between."""
+        q = 0.0 if q_guess is None else q_guess
+        ds = self.drive.evaluate(p, q)
+        sa = self.surface.tangent_sigma(*ds.o, leaving=False)
+        sb = self.surface.tangent_sigma(*ds.i, leaving=True)
+        while sb < sa:
+            sb += 2.0 * math.pi
+        while sb - sa > 2.0 * math.pi:
+            sb -= 2.0 * math.pi
+        fa = self.surface.frame(sa)
+        s_oa = math.hypot(fa.x - ds.o[0], fa.y - ds.o[1])
+        if q_guess is None and self.drive.unknown_name == 'strain':
+            fb = self.surface.frame(sb)
+            arc = wrap.integrate(self.surface, self.profile.scaled(0.0), sa, sb, 0.0, 0.0).s_ob
+            thin = s_oa + arc + math.hypot(ds.i[0] - fb.x, ds.i[1] - fb.y)
+            q = thin / self.profile.l0 - 1.0
+        return np.array([s_oa, sa, sb, q])
+
+    def cold(self, p: float, q_guess: float | None = None):
+        """Solve from nothing: thin string, then continuation of the thickness."""
+        z = self.thin_guess(p, q_guess)
+        t, step = 0.0, 1.0 / CONTINUATION_STEPS
+        z, ev, its = self.newton(z, p, self.profile.scaled(0.0))
+        total = its
+        while t < 1.0:
+            t_next = min(1.0, t + step)
+            try:
+                z_next, ev, its = self.newton(z, p, self.profile.scaled(t_next))
+            except SolveError:
+                step *= 0.5
+                if step < MIN_CONTINUATION_STEP:
+                    raise
+                continue
+            total += its
+            z, t = z_next, t_next
+            step = min(2.0 * step, 1.0)
+        return z, ev, total
+
+    # ----------------------------------------------------------------- results
+    def solve(self, p: float, guess=None) -> Pose:
+        """Position-level solve at driver value p (warm from ``guess`` if given)."""
+        if guess is None:
+            z, ev, its = self.cold(p)
+        else:
+            z, ev, its = self.newton(guess, p)
+        return self.pose(p, z, ev, its)
+
+    def pose(self, p: float, z, ev: constraints.Evaluation, iterations: int = 0) -> Pose:
+        try:
+            dz = np.linalg.solve(ev.G_z, -ev.G_p)
+        except np.linalg.LinAlgError as exc:
+            raise SolveError(f'singular constraint Jacobian: {exc}') from exc
+        ds = ev.drive_state
+        deps = ds.deps_dp + ds.deps_dq * dz[3]
+        s_oa, sa, sb, q = (float(v) for v in z)
+        fa, fb = self.surface.frame(sa), self.surface.frame(sb)
+        d = math.atan2(fa.nx * fb.ny - fa.ny * fb.nx, fa.nx * fb.nx + fa.ny * fb.ny)
+        wrap_angle = d + 2.0 * math.pi * round(((sb - sa) - d) / (2.0 * math.pi))
+        pb = self.profile.at(ev.wrap.s_ob, ev.eps)
+        e_cb = (pb.cos_a * fb.tx + pb.sin_a * fb.nx, pb.cos_a * fb.ty + pb.sin_a * fb.ny)
+        r_b = (fb.x + pb.b * (pb.cos_a * fb.nx - pb.sin_a * fb.tx),
+               fb.y + pb.b * (pb.cos_a * fb.ny - pb.sin_a * fb.ty))
+        return Pose(
+            p=float(p), s_oa=s_oa, sigma_a=sa, sigma_b=sb, q=q, s_ob=ev.wrap.s_ob,
+            strain=ev.eps, length=self.profile.l0 * (1.0 + ev.eps), wrap_angle=wrap_angle,
+            dz_dp=tuple(float(v) for v in dz), dlength_dp=float(self.profile.l0 * deps),
+            residual=float(np.max(np.abs(ev.g))), iterations=iterations,
+            o=tuple(ds.o), i=tuple(ds.i), e_cb=e_cb, r_b=r_b,
+        )
+
+    def residual(self, pose: Pose) -> float:
+        ev = constraints.evaluate(self.surface, self.profile, self.drive, pose.z, pose.p)
+        return float(np.max(np.abs(ev.g)))
+
+    # ----------------------------------------------------------------- contour
+    def contour(self, pose: Pose, n_wrap: int = 40, n_free: int = 8) -> np.ndarray:
+        """Centerline, outer and inner boundary from O to I: array (3, n, 2).
+
+        Free ends: straight centerline along e_C with the cross-section +-b(s) e_C_perp
+        normal to it; wrapped part by Eq. (3.27). Index 1 is the outer boundary (away from
+        the surface), index 2 the inner one (on the surface in the wrapped part).
+        """
+        eps = pose.strain
+        prof = self.profile
+        w = wrap.integrate(self.surface, prof, pose.sigma_a, pose.sigma_b, pose.s_oa, eps, dense=True)
+        mid = wrap.centerline_points(self.surface, prof, w, pose.sigma_a, pose.sigma_b, eps, n_wrap)
+
+        def free(start, direction, s0, s1):
+            ex, ey = direction
+            nx, ny = ey, -ex          # e_C_perp = e_C turned by -90 degrees
+            out = np.empty((3, n_free, 2))
+            for k, s in enumerate(np.linspace(s0, s1, n_free)):
+                b = prof.at(float(s), eps).b
+                t = s - s0
+                cx, cy = start[0] + t * ex, start[1] + t * ey
+                out[0, k] = (cx, cy)
+                out[1, k] = (cx + b * nx, cy + b * ny)
+                out[2, k] = (cx - b * nx, cy - b * ny)
+            return out
+
+        fa = self.surface.frame(pose.sigma_a)
+        pa = prof.at(pose.s_oa, eps)
+        e_ca = (pa.cos_a * fa.tx + pa.sin_a * fa.nx, pa.cos_a * fa.ty + pa.sin_a * fa.ny)
+        head = free(pose.o, e_ca, 0.0, pose.s_oa)
+        tail = free(pose.r_b, pose.e_cb, pose.s_ob, pose.length)
+        return np.concatenate([head[:, :-1], mid, tail[:, 1:]], axis=1)

@@ -1,0 +1,163 @@
+"""Thickness profiles b(s, eps) of a stretching muscle and their derivatives.
+
+All three profiles of the thesis share one form. An unstretched shape B(u) is
+given along the unstretched centerline u in [0, l0]. Stretching by eps maps
+u to the stretched coordinate s = (1 + eps) u (Eq. 6.53), and a lateral
+contraction factor g(eps) scales the thickness:
+
+    b(s, eps) = g(eps) * B(s / (1 + eps))
+
+- cone, Eq. (3.2) with (5.1)-(5.2): B = b_start + u tan(alpha0), g = 1;
+- curved parabolic muscle, Eq. (5.84) with the area-based contraction (5.88):
+  g = 1 - 2 nu eps / (1 + eps);
+- deltoid parabola, Eq. (6.52) with the Poisson contraction (6.54)-(6.55):
+  g = 1 - nu eps.
+
+The half-angle follows from tan(alpha) = db/ds (Eq. 3.4) and
+d alpha/ds = b_ss / (1 + b_s^2) (Eq. 4.11). With k = 1 + eps, u = s/k and
+du/deps = -u/k, the chain rule gives (primes on B are d/du)
+
+    b_s   = g B'/k                 b_eps   = g' B - g u B'/k
+    b_ss  = g B''/k^2              b_s,eps = g' B'/k - g (u B'' + B')/k^2
+    b_sss = g B'''/k^3             b_ss,eps = g' B''/k^2 - g (u B''' + 2 B'')/k^3
+
+All of these are checked against central finite differences in the tests.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import NamedTuple
+
+NO_CONTRACTION = 'none'
+AREA = 'area'
+POISSON = 'poisson'
+STRETCH_MODELS = (NO_CONTRACTION, AREA, POISSON)
+
+
+class ProfilePoint(NamedTuple):
+    """b and alpha with their derivatives at (s, eps), stretched coordinates."""
+
+    b: float
+    tan_a: float      # tan(alpha) = db/ds (Eq. 3.4)
+    cos_a: float
+    sin_a: float
+    a_s: float        # d alpha / ds (Eq. 4.11)
+    a_ss: float       # d^2 alpha / ds^2
+    b_e: float        # d b / d eps at fixed s
+    a_e: float        # d alpha / d eps at fixed s
+    a_se: float       # d^2 alpha / ds d eps
+
+
+@dataclass(frozen=True)
+class Profile:
+    """b(s, eps) = scale * g(eps) * (c0 + c1 u + c2 u^2), u = s/(1+eps).
+
+    ``l0`` is the unstretched centerline length; ``nu`` the Poisson ratio used by
+    the ``stretch`` model ('none', 'area' or 'poisson'). ``scale`` multiplies the
+    whole thickness; the cold solver uses it for a continuation from the thin string.
+    """
+
+    c0: float
+    c1: float
+    c2: float
+    l0: float
+    stretch: str = NO_CONTRACTION
+    nu: float = 0.0
+    scale: float = 1.0
+
+    def __post_init__(self):
+        for name in ('c0', 'c1', 'c2', 'l0', 'nu', 'scale'):
+            v = getattr(self, name)
+            if not math.isfinite(v):
+                raise ValueError(f'Profile.{name} must be finite, got {v!r}')
+        if self.l0 <= 0.0:
+            raise ValueError(f'Profile.l0 must be > 0, got {self.l0!r}')
+        if self.stretch not in STRETCH_MODELS:
+            raise ValueError(f'Profile.stretch must be one of {STRETCH_MODELS}, got {self.stretch!r}')
+        if not 0.0 <= self.nu <= 0.5:
+            raise ValueError(f'Profile.nu must lie in [0, 0.5], got {self.nu!r}')
+        if min(self.unstretched(0.0), self.unstretched(self.l0),
+               self.unstretched(self._vertex())) < 0.0:
+            raise ValueError('Profile thickness must be >= 0 along the whole muscle')
+
+    def _vertex(self) -> float:
+        if self.c2 == 0.0:
+            return 0.0
+        return min(max(-self.c1 / (2.0 * self.c2), 0.0), self.l0)
+
+    def unstretched(self, u: float) -> float:
+        """B(u), the unstretched half-thickness."""
+        return self.c0 + u * (self.c1 + u * self.c2)
+
+    def scaled(self, scale: float) -> 'Profile':
+        return replace(self, scale=scale)
+
+    def contraction(self, eps: float) -> tuple[float, float]:
+        """g(eps) and dg/deps of the lateral contraction model (Eq. 5.2, 5.88, 6.55)."""
+        if self.stretch == POISSON:
+            return 1.0 - self.nu * eps, -self.nu
+        if self.stretch == AREA:
+            k = 1.0 + eps
+            return 1.0 - 2.0 * self.nu * eps / k, -2.0 * self.nu / (k * k)
+        return 1.0, 0.0
+
+    def strain_range(self) -> tuple[float, float]:
+        """Open interval of strains for which the model is defined (g > 0, l > 0)."""
+        # The area model's g = (1 + (1 - 2 nu) eps)/(1 + eps) stays > 0 for eps > -1.
+        if self.stretch == POISSON and self.nu > 0.0:
+            return -1.0, 1.0 / self.nu
+        return -1.0, math.inf
+
+    def at(self, s: float, eps: float) -> ProfilePoint:
+        """b, alpha and their derivatives at centerline coordinate s, strain eps."""
+        k = 1.0 + eps
+        u = s / k
+        g, dg = self.contraction(eps)
+        g *= self.scale
+        dg *= self.scale
+        c1, c2 = self.c1, self.c2
+        B = self.c0 + u * (c1 + u * c2)
+        B1 = c1 + 2.0 * c2 * u
+        B2 = 2.0 * c2
+        b = g * B
+        bs = g * B1 / k
+        bss = g * B2 / (k * k)
+        bsss = 0.0                       # B''' = 0 for these quadratic shapes
+        be = dg * B - g * u * B1 / k
+        bse = dg * B1 / k - g * (u * B2 + B1) / (k * k)
+        bsse = dg * B2 / (k * k) - g * 2.0 * B2 / (k ** 3)
+        w = 1.0 + bs * bs
+        a_s = bss / w
+        a_ss = bsss / w - 2.0 * bs * bss * bss / (w * w)
+        a_e = bse / w
+        a_se = bsse / w - 2.0 * bs * bse * bss / (w * w)
+        c = 1.0 / math.sqrt(w)
+        return ProfilePoint(b, bs, c, bs * c, a_s, a_ss, be, a_e, a_se)
+
+
+def cone(b_start: float, tan_alpha0: float, l0: float) -> Profile:
+    """Cone b = b_start + s tan(alpha), Eq. (3.2); stretch by Eq. (5.1)-(5.2)."""
+    return Profile(b_start, tan_alpha0, 0.0, l0, NO_CONTRACTION, 0.0)
+
+
+def curved_parabola(b_end0: float, lam: float, l0: float, nu: float) -> Profile:
+    """Curved parabolic muscle of Eq. (5.84), area-based contraction of Eq. (5.88).
+
+    b(s) = b_E/(l (2 lam - 1)) (2 lam s - s^2/l), b_E(eps) = b_E0 (1 - 2 nu eps/(1 + eps)).
+    In unstretched coordinates this is B(u) = b_E0/(2 lam - 1) (2 lam u/l0 - u^2/l0^2)
+    with g = b_E(eps)/b_E0.
+    """
+    if not lam > 0.5:
+        raise ValueError(f'curved_parabola: lam must be > 0.5, got {lam!r}')
+    k = b_end0 / (2.0 * lam - 1.0)
+    return Profile(0.0, k * 2.0 * lam / l0, -k / (l0 * l0), l0, AREA, nu)
+
+
+def deltoid_parabola(b0: float, bmax: float, l0: float, nu: float) -> Profile:
+    """Deltoid parabola of Eq. (6.52), Poisson contraction of Eq. (6.53)-(6.55).
+
+    b(u) = 4/l0^2 (u - l0/2)^2 (b0 - bmax) + bmax, stretched b^(s^) = (1 - nu eps) b(s^/(1+eps)).
+    """
+    c = 4.0 * (b0 - bmax) / (l0 * l0)
+    return Profile(c * l0 * l0 / 4.0 + bmax, -c * l0, c, l0, POISSON, nu)

@@ -1,0 +1,112 @@
+"""Convex surface curves: the wrapping obstacle in the plane.
+
+A surface is parametrised by a natural coordinate sigma that increases
+counter-clockwise. The muscle lies on the outside, so the outward normal e_n is
+the tangent e_t turned clockwise by 90 degrees, and phi (the angle of e_n)
+increases with sigma.
+
+Everything the wrap needs at a contact point Q(sigma) is returned by
+``Surface.frame``: x_Q, e_t, e_n, |dx_Q/dsigma|, the curvature radius rho,
+drho/dsigma and dphi/dsigma (Eq. 3.10, 3.21, 3.24-3.25, 4.1-4.2).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+
+class Frame(NamedTuple):
+    """Local geometry of the surface at Q(sigma)."""
+
+    x: float          # x_Q, first component
+    y: float          # x_Q, second component
+    tx: float         # unit tangent e_t (direction of increasing sigma)
+    ty: float
+    nx: float         # outward unit normal e_n
+    ny: float
+    speed: float      # |dx_Q/dsigma| = J_u_sigma (Eq. 4.1)
+    rho: float        # curvature radius (Eq. 3.24)
+    drho: float       # d rho / d sigma (Eq. 3.59, corrected)
+    dphi: float       # d phi / d sigma = speed / rho = J_phi_sigma (Eq. 3.21, 3.25, 4.2)
+
+
+class Surface:
+    """Interface of a smooth, strictly convex closed curve."""
+
+    def frame(self, sigma: float) -> Frame:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def contains(self, x: float, y: float) -> bool:  # pragma: no cover - interface
+        """True when the point lies inside the curve (or on it)."""
+        raise NotImplementedError
+
+    def tangent_sigma(self, x: float, y: float, leaving: bool) -> float:  # pragma: no cover
+        """Coordinate of the tangent point of a line through an outside point.
+
+        ``leaving=False``: the line runs from the point onto the surface and then
+        continues counter-clockwise (the point is O, the tangent point is A).
+        ``leaving=True``: the line leaves the surface, moving counter-clockwise,
+        toward the point (the point is I, the tangent point is B).
+        """
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Ellipse(Surface):
+    """Ellipse centred at the origin with semi-axes a1 (along x) and a2 (along y).
+
+    x_Q = (a1 cos sigma, a2 sin sigma), e_n = (a2 cos sigma, a1 sin sigma)/lambda
+    with lambda = sqrt(a1^2 sin^2 sigma + a2^2 cos^2 sigma) (Eq. 3.10);
+    rho = lambda^3/(a1 a2) (Eq. 3.24); dphi/dsigma = a1 a2/lambda^2 (Eq. 3.25).
+
+    Departures from the printed text, checked against finite differences in the tests:
+    - Eq. (3.11): d e_n/d sigma = (1/rho) (-a1 sin sigma, a2 cos sigma); the print swaps a1, a2.
+    - Eq. (3.59): d rho/d sigma = 3 (a1^2 - a2^2) sin sigma cos sigma lambda/(a1 a2);
+      the printed factor 3/2 should be 3.
+    The circle is the case a1 = a2.
+    """
+
+    a1: float
+    a2: float
+
+    def __post_init__(self):
+        for name in ('a1', 'a2'):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f'Ellipse.{name} must be a finite number > 0, got {v!r}')
+
+    def frame(self, sigma: float) -> Frame:
+        a1, a2 = self.a1, self.a2
+        c, s = math.cos(sigma), math.sin(sigma)
+        lam2 = a1 * a1 * s * s + a2 * a2 * c * c
+        lam = math.sqrt(lam2)
+        ab = a1 * a2
+        return Frame(
+            a1 * c, a2 * s,
+            -a1 * s / lam, a2 * c / lam,
+            a2 * c / lam, a1 * s / lam,
+            lam,
+            lam2 * lam / ab,
+            3.0 * (a1 * a1 - a2 * a2) * s * c * lam / ab,
+            ab / lam2,
+        )
+
+    def contains(self, x: float, y: float) -> bool:
+        return (x / self.a1) ** 2 + (y / self.a2) ** 2 <= 1.0
+
+    def tangent_sigma(self, x: float, y: float, leaving: bool) -> float:
+        # The affine map (x/a1, y/a2) takes the ellipse to the unit circle, keeps
+        # tangency and keeps sigma as the polar angle there.
+        u, v = x / self.a1, y / self.a2
+        d = math.hypot(u, v)
+        if d <= 1.0:
+            raise ValueError('point lies inside the surface; no tangent exists')
+        gamma = math.acos(1.0 / d)
+        psi = math.atan2(v, u)
+        return psi - gamma if leaving else psi + gamma
+
+
+def circle(radius: float) -> Ellipse:
+    """A circle of the given radius, centred at the origin."""
+    return Ellipse(radius, radius)
