@@ -59,6 +59,9 @@ class Pose:
     def z(self) -> np.ndarray:
         return np.array([self.s_oa, self.sigma_a, self.sigma_b, self.q])
 
+    def z_dot_array(self) -> np.ndarray:
+        return np.array(self.dz_dp)
+
     @property
     def s_ab(self) -> float:
         return self.s_ob - self.s_oa
