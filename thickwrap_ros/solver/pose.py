@@ -88,7 +88,10 @@ class Model:
         prof = profile or self.profile
         tol = self.tol * prof.l0
         z = np.array(z0, dtype=float)
-        ev = constraints.evaluate(self.surface, prof, self.drive, z, p)
+        try:
+            ev = constraints.evaluate(self.surface, prof, self.drive, z, p)
+        except (ArithmeticError, ValueError) as exc:
+            raise SolveError(f'starting point outside the model: {exc}') from exc
         norm = float(np.max(np.abs(ev.g)))
         for it in range(1, (max_iter or self.max_iter) + 1):
             if norm <= tol:

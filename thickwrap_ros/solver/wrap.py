@@ -33,6 +33,12 @@ from .surface import Surface
 #: Relative and absolute tolerances of the inner integration (absolute in units of l0).
 INNER_RTOL = 1e-12
 INNER_ATOL = 1e-13
+#: The denominator 1 + b dalpha/ds of Eq. (6.48) must stay above this.
+MIN_DENOMINATOR = 1e-6
+#: Largest wrapped arc, sigma_B - sigma_A [rad], the inner integration accepts.
+MAX_WRAP_SIGMA = 2.0 * math.pi
+#: Cap on right-hand-side evaluations of one inner integration.
+MAX_RHS_CALLS = 20000
 
 
 class Rates(NamedTuple):
@@ -50,6 +56,9 @@ def rates(surface: Surface, profile: Profile, sigma: float, s: float, eps: float
     rho = fr.rho
     num = rho * p.cos_a + p.b
     den = 1.0 + p.b * p.a_s
+    if not den > MIN_DENOMINATOR:
+        raise ArithmeticError(f'1 + b dalpha/ds = {den:.3g} <= 0 at s = {s:.6g}: the profile '
+                              'curves faster than the wrap can follow (Eq. 6.48)')
     num_s = -rho * p.sin_a * p.a_s + p.tan_a
     den_s = p.tan_a * p.a_s + p.b * p.a_ss
     num_e = -rho * p.sin_a * p.a_e + p.b_e
@@ -77,13 +86,28 @@ class Wrap(NamedTuple):
 
 
 def integrate(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float,
-              s_oa: float, eps: float, dense: bool = False) -> Wrap:
-    """Integrate Eq. (6.47) from sigma_A to sigma_B with the initial values of Eq. (6.50)."""
+              s_oa: float, eps: float, dense: bool = False,
+              max_wrap: float = MAX_WRAP_SIGMA) -> Wrap:
+    """Integrate Eq. (6.47) from sigma_A to sigma_B with the initial values of Eq. (6.50).
+
+    ``max_wrap`` bounds sigma_B - sigma_A; a spiral (section 3.2.3) may pass it explicitly.
+    """
+
+    length = profile.l0 * (1.0 + eps)
+    calls = [0]
 
     def rhs(sigma, y):
+        calls[0] += 1
+        if calls[0] > MAX_RHS_CALLS:
+            raise ArithmeticError('inner integration needs too many steps')
+        if not 0.0 <= y[0] <= length:
+            raise ArithmeticError(f'wrapped centerline s = {y[0]:.6g} leaves the muscle [0, {length:.6g}]')
         r = rates(surface, profile, sigma, y[0], eps)
         return (r.f, r.f_s * y[1] + r.f_e, r.h)
 
+    if not 0.0 <= sigma_b - sigma_a < max_wrap:
+        raise ArithmeticError(f'wrapped arc sigma_B - sigma_A = {sigma_b - sigma_a:.6g} outside '
+                              f'[0, {max_wrap:.6g})')
     ra = rates(surface, profile, sigma_a, s_oa, eps)
     if sigma_b == sigma_a:
         return Wrap(s_oa, 0.0, 0.0, 1.0, ra.f, ra.f, None)

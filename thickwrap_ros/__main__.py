@@ -1,0 +1,109 @@
+"""Command line: ``python -m thickwrap_ros sweep|validate``.
+
+sweep     solve the configured muscle over a range of humerus angles (JSON or CSV)
+validate  the thesis' published numbers and closed forms next to ours
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+
+from .config import ConfigError, load_muscles
+from .solver.pose import SolveError
+from .solver.tracker import Tracker
+
+SWEEP_FIELDS = ['theta', 'length', 'moment_arm', 'line_of_action_moment_arm', 'strain',
+                'sigma_a', 'sigma_b', 's_oa', 's_ob', 'wrap_angle', 'in_contact', 'residual', 'status']
+
+
+def sweep_records(muscle, start_deg: float, stop_deg: float, steps: int) -> list[dict]:
+    tracker = Tracker(muscle.model())
+    out = []
+    for k in range(steps):
+        th = math.radians(start_deg + (stop_deg - start_deg) * k / max(steps - 1, 1))
+        rec = {'theta': th}
+        if not muscle.min_angle <= th <= muscle.max_angle:
+            rec.update(status='OUT_OF_RANGE')
+            tracker.reset()
+        else:
+            try:
+                smp = tracker.update(th)
+            except SolveError as exc:
+                rec.update(status=f'SOLVER_FAILED: {exc}')
+                tracker.reset()
+            else:
+                p = smp.pose
+                rec.update(length=p.length, moment_arm=smp.moment_arm,
+                           line_of_action_moment_arm=smp.line_of_action_moment_arm,
+                           strain=p.strain, sigma_a=p.sigma_a, sigma_b=p.sigma_b, s_oa=p.s_oa,
+                           s_ob=p.s_ob, wrap_angle=p.wrap_angle, in_contact=p.in_contact,
+                           residual=p.residual, status='OK')
+        out.append(rec)
+    return out
+
+
+def cmd_sweep(args) -> int:
+    muscles = load_muscles(args.config)
+    muscle = next((m for m in muscles if m.name == args.muscle), None) if args.muscle else muscles[0]
+    if muscle is None:
+        raise ConfigError(f'no muscle named {args.muscle!r} in the configuration')
+    if args.steps < 1:
+        raise ConfigError('--steps must be >= 1')
+    recs = sweep_records(muscle, args.start_deg, args.stop_deg, args.steps)
+    if args.format == 'json':
+        json.dump({'muscle': muscle.name, 'units': 'SI (m, rad)', 'records': recs}, sys.stdout, indent=1)
+        sys.stdout.write('\n')
+    else:
+        w = csv.DictWriter(sys.stdout, fieldnames=SWEEP_FIELDS, restval='')
+        w.writeheader()
+        w.writerows(recs)
+    return 0 if all(r['status'] == 'OK' for r in recs) else 3
+
+
+def cmd_validate(args) -> int:
+    from .validation import DEPARTURES, rows
+    table = rows()
+    if args.json:
+        json.dump({'rows': [dict(item=r.item, thesis=r.thesis, ours=r.ours, difference=r.difference,
+                                 tolerance=r.tolerance, ok=r.ok) for r in table],
+                   'departures': DEPARTURES}, sys.stdout, indent=1)
+        sys.stdout.write('\n')
+    else:
+        print(f'{"item":72s} {"thesis":>14s} {"ours":>14s} {"difference":>11s}  ok')
+        for r in table:
+            print(f'{r.item:72s} {r.thesis:14.8g} {r.ours:14.8g} {r.difference:11.2e}  '
+                  f'{"yes" if r.ok else "NO"}')
+        print('\nDepartures from the printed text:')
+        for d in DEPARTURES:
+            print(f'  - {d}')
+    return 0 if all(r.ok for r in table) else 1
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='python -m thickwrap_ros', description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest='command', required=True)
+    sp = sub.add_parser('sweep', help='solve over a range of humerus angles')
+    sp.add_argument('--config', default=None, help='params file (default: config/deltoid.yaml)')
+    sp.add_argument('--muscle', default=None, help='muscle name (default: the first)')
+    sp.add_argument('--start-deg', type=float, default=0.0)
+    sp.add_argument('--stop-deg', type=float, default=90.0)
+    sp.add_argument('--steps', type=int, default=19)
+    sp.add_argument('--format', choices=['json', 'csv'], default='json')
+    sp.set_defaults(func=cmd_sweep)
+    vp = sub.add_parser('validate', help='thesis numbers next to ours')
+    vp.add_argument('--json', action='store_true')
+    vp.set_defaults(func=cmd_validate)
+    args = ap.parse_args(argv)
+    try:
+        return args.func(args)
+    except (ConfigError, OSError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())
