@@ -24,7 +24,7 @@ fi
 # machine that built the wheels; point them at this interpreter's own.
 PY_INC=$(python -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
 NP_INC=$(python -c 'import numpy; print(numpy.get_include())')
-grep -rl --include='*.cmake' -e '/opt/python/cp311-cp311' .venv/share 2>/dev/null | while read -r f; do
+for f in $(grep -rl --include='*.cmake' -e '/opt/python/cp311-cp311' .venv/share 2>/dev/null || true); do
   sed -i -e "s#/opt/python/cp311-cp311/include/python3.11#${PY_INC}#g" \
          -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include#${NP_INC}#g" "$f"
 done
