@@ -71,8 +71,8 @@ class Muscle:
 
 
 class ThickWrapNode(Node):
-    def __init__(self):
-        super().__init__('thickwrap_node')
+    def __init__(self, **kwargs):
+        super().__init__('thickwrap_node', **kwargs)
         defaults = load_parameters(default_config_path())
         for name, (ptype, desc) in NODE_PARAMS.items():
             d = ParameterDescriptor(description=desc)

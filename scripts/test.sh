@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# The test command: set up (if needed), then run the whole test suite.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+set +u
+# shellcheck disable=SC1091
+source scripts/env.sh
+set -u
+export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-71}
+set +e
+python -m pytest -q test "$@"
+rc=$?
+set -e
+if [ "$rc" -eq 5 ]; then
+  echo "no tests were collected" >&2
+  exit 1
+fi
+exit "$rc"

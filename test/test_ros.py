@@ -1,0 +1,161 @@
+"""The node over real rclpy and DDS, the interface build, and the demo's .rrd."""
+import math
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from thickwrap_msgs.msg import MuscleContour, MuscleState
+
+from thickwrap_ros.config import load_muscles
+from thickwrap_ros.node import ThickWrapNode
+from thickwrap_ros.solver.tracker import Tracker
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.fixture()
+def ros():
+    rclpy.init()
+    node = ThickWrapNode(parameter_overrides=[Parameter('rrd_path', value=''),
+                                              Parameter('contour_rate_hz', value=50.0)])
+    peer = rclpy.create_node('thickwrap_test_peer')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    ex.add_node(peer)
+    got = {'state': [], 'contour': []}
+    peer.create_subscription(MuscleState, '/deltoid/state', got['state'].append, 100)
+    peer.create_subscription(MuscleContour, '/deltoid/contour', got['contour'].append, 10)
+    js = peer.create_publisher(JointState, '/joint_states', 10)
+    act = peer.create_publisher(Float64, '/deltoid/activation', 10)
+
+    def spin_until(pred, timeout=10.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not pred():
+            ex.spin_once(timeout_sec=0.02)
+        return pred()
+
+    def send(theta, name='shoulder_abduction', sec=1, nanosec=0, velocity=None):
+        m = JointState()
+        m.header.stamp.sec, m.header.stamp.nanosec = sec, nanosec
+        m.name = [name]
+        m.position = [float(theta)]
+        if velocity is not None:
+            m.velocity = [float(velocity)]
+        n = len(got['state'])
+        # discovery: resend until the node answers
+        for _ in range(100):
+            js.publish(m)
+            if spin_until(lambda: len(got['state']) > n, 0.1):
+                break
+        return got['state'][-1]
+
+    yield dict(node=node, peer=peer, send=send, act=act, got=got, spin_until=spin_until)
+    ex.shutdown()
+    node.close()
+    node.destroy_node()
+    peer.destroy_node()
+    rclpy.try_shutdown()
+
+
+def test_state_matches_solver(ros):
+    out = ros['send'](0.6, sec=12, nanosec=345, velocity=0.5)
+    ref = Tracker(load_muscles()[0].model()).update(0.6, 0.5)
+    assert out.status == MuscleState.OK, out.status_message
+    assert (out.header.stamp.sec, out.header.stamp.nanosec) == (12, 345)
+    assert out.length == pytest.approx(ref.pose.length, rel=1e-12)
+    assert out.moment_arm == pytest.approx(ref.moment_arm, rel=1e-9)
+    assert out.line_of_action_moment_arm == pytest.approx(ref.line_of_action_moment_arm, rel=1e-9)
+    assert out.length_rate == pytest.approx(-ref.moment_arm * 0.5, rel=1e-9)
+    assert out.in_contact and out.wrap_angle > 0
+
+
+def test_contour_carries_latest_pose(ros):
+    ros['send'](0.3, sec=2)
+    ros['send'](0.9, sec=3)
+    got = ros['got']
+    assert ros['spin_until'](lambda: any(c.header.stamp.sec == 3 for c in got['contour']))
+    c = [c for c in got['contour'] if c.header.stamp.sec == 3][-1]
+    model = load_muscles()[0].model()
+    ref = model.contour(model.solve(0.9))
+    assert len(c.centerline) == ref.shape[1]
+    for k, pts in enumerate((c.centerline, c.outer_boundary, c.inner_boundary)):
+        assert [p.x for p in pts] == pytest.approx(list(ref[k, :, 0]), abs=1e-12)
+        assert [p.y for p in pts] == pytest.approx(list(ref[k, :, 1]), abs=1e-12)
+
+
+def test_activation_is_carried(ros):
+    ros['act'].publish(Float64(data=0.25))
+    ros['spin_until'](lambda: ros['node'].muscles['deltoid'].activation == 0.25, 5.0)
+    out = ros['send'](0.4, sec=4)
+    assert out.activation == pytest.approx(0.25)
+    ros['act'].publish(Float64(data=3.0))            # clamped
+    ros['spin_until'](lambda: ros['node'].muscles['deltoid'].activation == 1.0, 5.0)
+    assert ros['send'](0.4, sec=5).activation == 1.0
+
+
+def test_bad_input_gives_status_and_recovers(ros):
+    out = ros['send'](0.4, name='elbow', sec=6)
+    assert out.status == MuscleState.BAD_INPUT and 'shoulder_abduction' in out.status_message
+    out = ros['send'](math.nan, sec=7)
+    assert out.status == MuscleState.BAD_INPUT
+    out = ros['send'](3.0, sec=8)
+    assert out.status == MuscleState.OUT_OF_RANGE
+    for o in ros['got']['state']:
+        assert all(math.isfinite(v) for v in (o.length, o.length_rate, o.moment_arm,
+                                              o.line_of_action_moment_arm, o.strain, o.wrap_angle))
+    out = ros['send'](0.5, sec=9)
+    assert out.status == MuscleState.OK and out.length > 0.15
+
+
+def test_invalid_parameter_refused_at_start():
+    exe = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros', 'thickwrap_node')
+    r = subprocess.run([exe, '--ros-args', '-p', 'deltoid.nu:=0.7', '-p', "rrd_path:=''"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0
+    assert 'deltoid.nu' in r.stderr
+    r = subprocess.run([exe, '--ros-args', '-p', 'deltoid.origin:=[0.0, 0.0]', '-p', "rrd_path:=''"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and 'deltoid.origin' in r.stderr and 'inside' in r.stderr
+
+
+def test_interface_package_builds_from_clean_tree(tmp_path):
+    env = dict(os.environ)
+    venv = os.path.join(ROOT, '.venv')
+    env['CMAKE_PREFIX_PATH'] = venv
+    env['AMENT_PREFIX_PATH'] = venv
+    r = subprocess.run(['colcon', 'build', '--base-paths', os.path.join(ROOT, 'msg_defs'),
+                        '--build-base', str(tmp_path / 'build'), '--install-base', str(tmp_path / 'install'),
+                        '--cmake-args', f'-DPython3_EXECUTABLE={sys.executable}', '-DBUILD_TESTING=OFF'],
+                       cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    gen = tmp_path / 'install' / 'thickwrap_msgs' / 'lib' / 'python3.11' / 'site-packages' / 'thickwrap_msgs' / 'msg'
+    assert (gen / '_muscle_state.py').exists() and (gen / '_muscle_contour.py').exists()
+
+
+def test_demo_recording_reads_back():
+    from collections import Counter
+
+    from rerun.chunk import RrdReader
+    env = dict(os.environ, CYCLES='1')
+    r = subprocess.run(['bash', os.path.join(ROOT, 'scripts', 'demo.sh')], env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    path = os.path.join(ROOT, 'out', 'deltoid_demo.rrd')
+    assert path in r.stdout
+    rows = Counter()
+    for chunk in RrdReader(path).stream():
+        rows[chunk.entity_path.lstrip('/')] += chunk.to_record_batch().num_rows
+    series = [rows[f'series/deltoid/{q}'] for q in ('length', 'length_rate', 'moment_arm',
+                                                     'line_of_action_moment_arm', 'strain', 'activation')]
+    assert min(series) == max(series) > 50            # ~2 s of 100 Hz samples
+    for e in ('centerline', 'outer_boundary', 'inner_boundary', 'humerus'):
+        assert 5 < rows[f'shoulder/deltoid/{e}'] <= series[0]
+    for e in ('shoulder/surface', 'shoulder/origin', 'shoulder/joint'):
+        assert rows[e] == 1
