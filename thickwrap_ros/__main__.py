@@ -67,7 +67,7 @@ def cmd_validate(args) -> int:
     from .validation import DEPARTURES, rows
     table = rows()
     if args.json:
-        json.dump({'rows': [dict(item=r.item, thesis=r.thesis, ours=r.ours, difference=r.difference,
+        json.dump({'rows': [dict(item=r.item, thesis=float(r.thesis), ours=float(r.ours), difference=r.difference,
                                  tolerance=r.tolerance, ok=r.ok) for r in table],
                    'departures': DEPARTURES}, sys.stdout, indent=1)
         sys.stdout.write('\n')

@@ -7,7 +7,8 @@ Publishes ``/joint_states`` (joint ``joint_name``) for a smooth abduction cycle
 with its analytic velocity, at ``rate_hz``, and an activation that follows the same cycle
 on ``activation_topic``. With ``csv_path`` set it replays a CSV of
 ``time, angle[, activation]`` (seconds, radians, 0..1) instead. It stops after
-``cycles`` cycles (0 runs until interrupted).
+``cycles`` cycles (0 runs until interrupted). The cycle starts when /joint_states has a
+subscriber, or after ``wait_for_subscriber_s``.
 """
 from __future__ import annotations
 
@@ -55,6 +56,7 @@ class AbductionSource(Node):
         self.cycles = float(p('cycles', 0.0).value)
         self.activation_topic = p('activation_topic', '/deltoid/activation').value
         self.csv_path = p('csv_path', '').value
+        self.wait_s = float(p('wait_for_subscriber_s', 10.0).value)
         if not (self.rate > 0 and self.frequency > 0):
             raise ValueError('rate_hz and frequency_hz must be > 0')
         self.rows = read_csv(self.csv_path) if self.csv_path else None
@@ -62,6 +64,7 @@ class AbductionSource(Node):
         self.act_pub = self.create_publisher(Float64, self.activation_topic, 10)
         self.k = 0
         self.t0 = None
+        self.t_wait = None
         self.done = False
         self.timer = self.create_timer(1.0 / self.rate, self._tick)
 
@@ -85,6 +88,12 @@ class AbductionSource(Node):
     def _tick(self) -> None:
         now = self.get_clock().now()
         if self.t0 is None:
+            # start the cycle once someone listens (or after wait_for_subscriber_s)
+            if self.js_pub.get_subscription_count() == 0:
+                if self.t_wait is None:
+                    self.t_wait = now
+                if (now - self.t_wait).nanoseconds * 1e-9 < self.wait_s:
+                    return
             self.t0 = now
         t = (now - self.t0).nanoseconds * 1e-9 if self.rows is None else None
         s = self.sample(t if t is not None else 0.0)

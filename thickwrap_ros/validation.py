@@ -26,11 +26,11 @@ class Row(NamedTuple):
 
     @property
     def difference(self) -> float:
-        return self.ours - self.thesis
+        return float(self.ours) - float(self.thesis)
 
     @property
     def ok(self) -> bool:
-        return abs(self.difference) <= self.tolerance
+        return bool(abs(self.difference) <= self.tolerance)
 
 
 DEPARTURES = [

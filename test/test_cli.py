@@ -1,0 +1,63 @@
+"""The sweep and validate commands, run as a user runs them."""
+import csv
+import io
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from thickwrap_ros.config import ConfigError, load_muscles, muscle_from_mapping
+
+
+def run(*args):
+    return subprocess.run([sys.executable, '-m', 'thickwrap_ros', *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_sweep_json():
+    r = run('sweep', '--start-deg', '0', '--stop-deg', '80', '--steps', '9', '--format', 'json')
+    assert r.returncode == 0, r.stderr
+    recs = json.loads(r.stdout)['records']
+    assert len(recs) == 9
+    keys = {'theta', 'length', 'moment_arm', 'line_of_action_moment_arm', 'strain', 'sigma_a',
+            'sigma_b', 's_oa', 's_ob', 'in_contact', 'residual'}
+    assert keys <= set(recs[0])
+    assert recs[-1]['theta'] == pytest.approx(math.radians(80))
+    assert all(rec['residual'] <= 1e-10 for rec in recs)
+    lengths = [rec['length'] for rec in recs]
+    assert lengths == sorted(lengths, reverse=True)
+
+
+def test_sweep_csv_and_out_of_range():
+    r = run('sweep', '--start-deg', '50', '--stop-deg', '150', '--steps', '3', '--format', 'csv')
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert [row['status'] for row in rows] == ['OK', 'OK', 'OUT_OF_RANGE']
+    assert r.returncode == 3
+
+
+def test_validate_json():
+    r = run('validate', '--json')
+    assert r.returncode == 0, r.stdout[-2000:]
+    data = json.loads(r.stdout)
+    items = [row['item'] for row in data['rows']]
+    assert any('Table 3.1' in i for i in items) and any('3.62' in i for i in items)
+    assert all(row['ok'] for row in data['rows'])
+    assert any('3.59' in d for d in data['departures'])
+
+
+def test_bad_config_names_the_field(tmp_path):
+    base = {k: getattr(load_muscles()[0], k) for k in
+            ('a1', 'a2', 'l0', 'b0', 'bmax', 'nu', 'origin', 'joint_centre', 'joint_to_insertion',
+             'min_angle', 'max_angle')}
+    for key, value, text in (('a1', -1.0, 'deltoid.a1'), ('bmax', -0.01, 'deltoid.bmax'),
+                             ('nu', 0.6, 'deltoid.nu'), ('origin', (0.0, 0.01), 'inside'),
+                             ('joint_to_insertion', 0.005, 'too short')):
+        bad = dict(base, **{key: value})
+        with pytest.raises(ConfigError, match=text):
+            muscle_from_mapping('deltoid', bad)
+    p = tmp_path / 'bad.yaml'
+    p.write_text('thickwrap_node:\n  ros__parameters:\n    muscles: [deltoid]\n    deltoid: {a1: 0.04}\n')
+    r = run('sweep', '--config', str(p))
+    assert r.returncode == 2 and 'missing field' in r.stderr
