@@ -13,9 +13,10 @@ from thickwrap_ros.solver.surface import Ellipse
 from thickwrap_ros.solver.tracker import Tracker
 
 
-@pytest.fixture(scope='module')
-def deltoid():
-    return load_muscles()[0].model()
+@pytest.fixture(scope='module', params=['fast', 'reference'])
+def deltoid(request):
+    """The default deltoid, once per inner-integration path."""
+    return load_muscles()[0].model(integrator=request.param)
 
 
 def thin_string_length(a1, a2, o, i):

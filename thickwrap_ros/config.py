@@ -63,10 +63,11 @@ class MuscleConfig:
     min_angle: float
     max_angle: float
 
-    def model(self) -> Model:
+    def model(self, integrator: str = 'auto') -> Model:
         return Model(Ellipse(self.a1, self.a2),
                      deltoid_parabola(self.b0, self.bmax, self.l0, self.nu),
-                     HumerusDrive(self.origin, self.joint_centre, self.joint_to_insertion))
+                     HumerusDrive(self.origin, self.joint_centre, self.joint_to_insertion),
+                     integrator=integrator)
 
 
 def check_field(muscle: str, key: str, value):

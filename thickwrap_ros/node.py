@@ -40,7 +40,10 @@ NODE_PARAMS = {
     'contour_rate_hz': (Parameter.Type.DOUBLE, 'rate of contour, marker and Rerun contour [Hz]'),
     'rrd_path': (Parameter.Type.STRING, 'Rerun recording path; empty disables logging'),
     'muscles': (Parameter.Type.STRING_ARRAY, 'muscle names; each has a parameter block'),
+    'integrator': (Parameter.Type.STRING, 'inner integration: auto (compiled RK4 when numba is '
+                                          'installed), fast or reference (scipy DOP853)'),
 }
+INTEGRATORS = ('auto', 'fast', 'reference')
 CONTOUR_RATE_RANGE = (0.1, 1000.0)
 
 
@@ -53,9 +56,10 @@ def _f(x) -> float:
 class Muscle:
     """Per-muscle state of the node: tracker, publishers, latest results."""
 
-    def __init__(self, node: Node, cfg: MuscleConfig):
+    def __init__(self, node: Node, cfg: MuscleConfig, integrator: str):
         self.cfg = cfg
-        self.tracker = Tracker(cfg.model())
+        self.integrator = integrator
+        self.tracker = self.new_tracker(cfg)
         self.state_pub = node.create_publisher(MuscleState, f'{cfg.name}/state', 100)
         self.contour_pub = node.create_publisher(MuscleContour, f'{cfg.name}/contour', 10)
         self.marker_pub = node.create_publisher(Marker, f'{cfg.name}/marker', 10)
@@ -69,6 +73,13 @@ class Muscle:
         self.failures = 0
         self.last_status = 'none yet'
 
+    def new_tracker(self, cfg: MuscleConfig) -> Tracker:
+        """A tracker for cfg, warmed up once so that compilation happens before any sample."""
+        tr = Tracker(cfg.model(integrator=self.integrator))
+        tr.update(0.5 * (cfg.min_angle + cfg.max_angle))
+        tr.reset()
+        return tr
+
 
 class ThickWrapNode(Node):
     def __init__(self, **kwargs):
@@ -80,6 +91,9 @@ class ThickWrapNode(Node):
                 d.floating_point_range = [FloatingPointRange(from_value=CONTOUR_RATE_RANGE[0],
                                                              to_value=CONTOUR_RATE_RANGE[1])]
             self.declare_parameter(name, defaults.get(name, ptype), d)
+        integrator = self.get_parameter('integrator').value
+        if integrator not in INTEGRATORS:
+            raise ConfigError(f'integrator must be one of {INTEGRATORS}, got {integrator!r}')
         names = list(self.get_parameter('muscles').value or [])
         if not names:
             raise ConfigError('muscles must list at least one muscle')
@@ -99,7 +113,7 @@ class ThickWrapNode(Node):
                     values[key] = self.declare_parameter(f'{m}.{key}', default, d).value
                 except Exception as exc:  # noqa: BLE001 - rclpy raises several types here
                     raise ConfigError(f'{m}.{key}: {exc}') from exc
-            self.muscles[m] = Muscle(self, muscle_from_mapping(m, values))
+            self.muscles[m] = Muscle(self, muscle_from_mapping(m, values), integrator)
         rate = float(self.get_parameter('contour_rate_hz').value)
         if not CONTOUR_RATE_RANGE[0] <= rate <= CONTOUR_RATE_RANGE[1]:
             raise ConfigError(f'contour_rate_hz must lie in {list(CONTOUR_RATE_RANGE)}, got {rate}')
@@ -151,7 +165,7 @@ class ThickWrapNode(Node):
             except ConfigError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
             mu.cfg = cfg
-            mu.tracker = Tracker(cfg.model())
+            mu.tracker = mu.new_tracker(cfg)
         if 'joint_name' in [p.name for p in params]:
             self.joint_name = next(p.value for p in params if p.name == 'joint_name')
         return SetParametersResult(successful=True)

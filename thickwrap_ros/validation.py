@@ -84,24 +84,21 @@ def table_3_1(n: int, spacing: float) -> tuple[float, float, float]:
 def log_spiral(R: float, alpha: float, phi: float) -> tuple[float, float]:
     """Eq. (3.31) closed form and our integrated s(phi) for a cone b = s tan(alpha) on a circle."""
     prof = cone(0.0, math.tan(alpha), 1.0e6)
-    w = wrap.integrate(circle(R), prof, 0.0, phi, 0.0, 0.0, max_wrap=math.inf)
+    w = wrap.integrate(circle(R), prof, 0.0, phi, 0.0, 0.0, wrap.REFERENCE, math.inf)
     closed = R * math.cos(alpha) ** 2 / math.sin(alpha) * (math.exp(math.tan(alpha) * phi) - 1.0)
     return closed, w.s_ob
 
 
 def kink_angle(surface, profile, sigma_a: float, sigma_b: float, h: float = 1e-5):
     """Kink angle beta at B from our wrapped centerline, and Eq. (3.39) at the same point."""
-    w = wrap.integrate(surface, profile, sigma_a, sigma_b + 2 * h, 0.0, 0.0, dense=True,
-                       max_wrap=math.inf)
-
     def point(sg):
-        s = float(w.sol(sg)[0])
+        s = wrap.integrate(surface, profile, sigma_a, sg, 0.0, 0.0, wrap.REFERENCE, math.inf).s_ob
         fr, p = surface.frame(sg), profile.at(s, 0.0)
         return np.array([fr.x + p.b * (p.cos_a * fr.nx - p.sin_a * fr.tx),
-                         fr.y + p.b * (p.cos_a * fr.ny - p.sin_a * fr.ty)]), fr, p, s
+                         fr.y + p.b * (p.cos_a * fr.ny - p.sin_a * fr.ty)]), fr, p
 
     d = (point(sigma_b + h)[0] - point(sigma_b - h)[0]) / (2 * h)
-    _, fr, p, _ = point(sigma_b)
+    _, fr, p = point(sigma_b)
     e_c = np.array([p.cos_a * fr.tx + p.sin_a * fr.nx, p.cos_a * fr.ty + p.sin_a * fr.ny])
     e_p = np.array([p.cos_a * fr.nx - p.sin_a * fr.tx, p.cos_a * fr.ny - p.sin_a * fr.ty])
     ours = math.atan2(d @ e_p, d @ e_c)

@@ -32,6 +32,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import kernel
 from . import wrap as wrap_mod
 from .profile import Profile
 from .surface import Surface
@@ -46,84 +47,30 @@ class Evaluation(NamedTuple):
     drive_state: object
 
 
-def _cross_section(fr, p):
-    ecx = p.cos_a * fr.tx + p.sin_a * fr.nx
-    ecy = p.cos_a * fr.ty + p.sin_a * fr.ny
-    epx = p.cos_a * fr.nx - p.sin_a * fr.tx
-    epy = p.cos_a * fr.ny - p.sin_a * fr.ty
-    return ecx, ecy, epx, epy
-
-
 def evaluate(surface: Surface, profile: Profile, drive, z, p: float,
-             dense: bool = False) -> Evaluation:
-    """Residual g, Jacobian G_z and driver derivative G_p at unknowns z and driver p."""
+             method: str = wrap_mod.AUTO) -> Evaluation:
+    """Residual g, Jacobian G_z and driver derivative G_p at unknowns z and driver p.
+
+    The scalar algebra is ``kernel.constraint_system``; the partial derivatives it uses:
+
+    end A, d_A = x_Q(sigma_A) - r_O, with d_c = d_A . e_C, d_p = d_A . e_C_perp:
+        dg1A/ds_OA = 1 - a_s d_p          dg1A/dsigma_A = -|x_Q'| cos a + phi' d_p
+        dg2A/ds_OA = tan a - a_s d_c      dg2A/dsigma_A = -|x_Q'| sin a + phi' d_c
+        dg1A/deps = -a_eps d_p            dg2A/deps = b_eps - a_eps d_c
+        dg1A/dr_O = e_C                   dg2A/dr_O = -e_C_perp
+    end B, d_B = r_I - x_Q(sigma_B):
+        dg1B/ds_OB = 1 + a_s d_p          dg1B/dsigma_B = -|x_Q'| cos a - phi' d_p
+        dg2B/ds_OB = -tan a - a_s d_c     dg2B/dsigma_B = |x_Q'| sin a + phi' d_c
+        dg1B/deps = a_eps d_p - l0        dg2B/deps = -a_eps d_c - b_eps
+        dg1B/dr_I = e_C                   dg2B/dr_I = e_C_perp
+    and s_OB enters through the chain rule with the sensitivities of the module docstring.
+    """
     s_oa, sig_a, sig_b, q = (float(v) for v in z)
     ds = drive.evaluate(p, q)
-    eps = ds.eps
-    l0 = profile.l0
-    w = wrap_mod.integrate(surface, profile, sig_a, sig_b, s_oa, eps, dense=dense)
-    s_ob = w.s_ob
-
-    # ---- end A (Eq. 6.33-6.34)
-    fa = surface.frame(sig_a)
-    pa = profile.at(s_oa, eps)
-    ecx, ecy, epx, epy = _cross_section(fa, pa)
-    dx, dy = fa.x - ds.o[0], fa.y - ds.o[1]
-    d_c = dx * ecx + dy * ecy
-    d_p = dx * epx + dy * epy
-    g1a = s_oa - d_c
-    g2a = pa.b + d_p
-    # partials: s_OA, sigma_A, eps (direct), r_O
-    g1a_s = 1.0 - pa.a_s * d_p
-    g1a_sig = -fa.speed * pa.cos_a + fa.dphi * d_p
-    g1a_e = -pa.a_e * d_p
-    g2a_s = pa.tan_a - pa.a_s * d_c
-    g2a_sig = -fa.speed * pa.sin_a + fa.dphi * d_c
-    g2a_e = pa.b_e - pa.a_e * d_c
-    g1a_o = (ecx, ecy)
-    g2a_o = (-epx, -epy)
-
-    # ---- end B (Eq. 6.35-6.36), as functions of (sigma_B, s_OB, eps, r_I)
-    fb = surface.frame(sig_b)
-    pb = profile.at(s_ob, eps)
-    ecx, ecy, epx, epy = _cross_section(fb, pb)
-    dx, dy = ds.i[0] - fb.x, ds.i[1] - fb.y
-    d_c = dx * ecx + dy * ecy
-    d_p = dx * epx + dy * epy
-    g1b = d_c + s_ob - l0 * (1.0 + eps)
-    g2b = d_p - pb.b
-    g1b_sob = 1.0 + pb.a_s * d_p
-    g1b_sig = -fb.speed * pb.cos_a - fb.dphi * d_p
-    g1b_e = pb.a_e * d_p - l0
-    g2b_sob = -pb.tan_a - pb.a_s * d_c
-    g2b_sig = fb.speed * pb.sin_a + fb.dphi * d_c
-    g2b_e = -pb.a_e * d_c - pb.b_e
-    g1b_i = (ecx, ecy)
-    g2b_i = (epx, epy)
-
-    # s_OB through the inner integration
-    sob_soa = w.ds_ob_ds_oa
-    sob_siga = -w.f_a * sob_soa
-    sob_sigb = w.f_b
-    sob_e = w.kappa_eps
-
-    def dot(a, b):
-        return a[0] * b[0] + a[1] * b[1]
-
-    # total derivative of eps with respect to q and p
-    e_q, e_p = ds.deps_dq, ds.deps_dp
-    G_z = np.array([
-        [g1a_s, g1a_sig, 0.0, g1a_e * e_q + dot(g1a_o, ds.do_dq)],
-        [g2a_s, g2a_sig, 0.0, g2a_e * e_q + dot(g2a_o, ds.do_dq)],
-        [g1b_sob * sob_soa, g1b_sob * sob_siga, g1b_sig + g1b_sob * sob_sigb,
-         (g1b_e + g1b_sob * sob_e) * e_q + dot(g1b_i, ds.di_dq)],
-        [g2b_sob * sob_soa, g2b_sob * sob_siga, g2b_sig + g2b_sob * sob_sigb,
-         (g2b_e + g2b_sob * sob_e) * e_q + dot(g2b_i, ds.di_dq)],
-    ])
-    G_p = np.array([
-        g1a_e * e_p + dot(g1a_o, ds.do_dp),
-        g2a_e * e_p + dot(g2a_o, ds.do_dp),
-        (g1b_e + g1b_sob * sob_e) * e_p + dot(g1b_i, ds.di_dp),
-        (g2b_e + g2b_sob * sob_e) * e_p + dot(g2b_i, ds.di_dp),
-    ])
-    return Evaluation(np.array([g1a, g2a, g1b, g2b]), G_z, G_p, w, eps, ds)
+    w = wrap_mod.integrate(surface, profile, sig_a, sig_b, s_oa, ds.eps, method)
+    sob = (w.ds_ob_ds_oa, -w.f_a * w.ds_ob_ds_oa, w.f_b, w.kappa_eps)
+    dd = ds.do_dp + ds.do_dq + ds.di_dp + ds.di_dq + (ds.deps_dp, ds.deps_dq)
+    g, G_z, G_p = kernel.constraint_system(tuple(w.frame_a), tuple(w.point_a), tuple(w.frame_b),
+                                           tuple(w.point_b), s_oa, w.s_ob, ds.eps, profile.l0,
+                                           ds.o, ds.i, sob, dd)
+    return Evaluation(g, G_z, G_p, w, ds.eps, ds)

@@ -15,7 +15,6 @@ from typing import NamedTuple
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import constraints
 from .pose import Model, Pose
 
 OUTER_RTOL = 1e-10
@@ -35,14 +34,13 @@ def integrate(model: Model, start: Pose, p_end: float, p_eval=None,
     """Integrate the velocity-level equations from a solved pose to p_end."""
 
     def rhs(p, z):
-        ev = constraints.evaluate(model.surface, model.profile, model.drive, z, p)
+        ev = model.evaluate(z, p)
         return np.linalg.solve(ev.G_z, -ev.G_p)
 
     out = solve_ivp(rhs, (start.p, p_end), start.z, method='RK45', rtol=rtol,
                     atol=atol * model.profile.l0, t_eval=p_eval)
     if out.status != 0:
         raise ArithmeticError(f'outer integration failed: {out.message}')
-    res = np.array([np.max(np.abs(constraints.evaluate(model.surface, model.profile, model.drive,
-                                                        z, p).g)) for p, z in zip(out.t, out.y.T)])
+    res = np.array([np.max(np.abs(model.evaluate(z, p).g)) for p, z in zip(out.t, out.y.T)])
     projected = model.solve(float(out.t[-1]), guess=out.y[:, -1])
     return Path(out.t, out.y.T, res, projected, int(out.nfev))

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import constraints, wrap
+from . import constraints, kernel, wrap
 from .profile import Profile
 from .surface import Surface
 
@@ -30,6 +30,21 @@ CONTINUATION_STEPS = 4
 
 class SolveError(RuntimeError):
     """The constraints could not be satisfied at this pose."""
+
+
+def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with A x = b for the 4 x 4 constraint Jacobian (``kernel.solve_small``)."""
+    try:
+        x = kernel.solve_small(A, b.reshape(len(b), 1))[:, 0]
+    except ZeroDivisionError as exc:
+        raise SolveError('singular constraint Jacobian') from exc
+    if not np.all(np.isfinite(x)):
+        raise SolveError('singular constraint Jacobian')
+    return x
+
+
+def _norm(g: np.ndarray) -> float:
+    return max(abs(float(g[0])), abs(float(g[1])), abs(float(g[2])), abs(float(g[3])))
 
 
 @dataclass(frozen=True)
@@ -80,6 +95,7 @@ class Model:
     drive: object
     tol: float = NEWTON_TOL
     max_iter: int = NEWTON_MAX_ITER
+    integrator: str = wrap.AUTO       # inner integration: 'auto', 'fast' or 'reference'
     _cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     # ------------------------------------------------------------------ Newton
@@ -89,23 +105,20 @@ class Model:
         tol = self.tol * prof.l0
         z = np.array(z0, dtype=float)
         try:
-            ev = constraints.evaluate(self.surface, prof, self.drive, z, p)
+            ev = constraints.evaluate(self.surface, prof, self.drive, z, p, self.integrator)
         except (ArithmeticError, ValueError) as exc:
             raise SolveError(f'starting point outside the model: {exc}') from exc
-        norm = float(np.max(np.abs(ev.g)))
+        norm = _norm(ev.g)
         for it in range(1, (max_iter or self.max_iter) + 1):
             if norm <= tol:
                 return z, ev, it - 1
-            try:
-                dz = np.linalg.solve(ev.G_z, -ev.g)
-            except np.linalg.LinAlgError as exc:
-                raise SolveError(f'singular constraint Jacobian: {exc}') from exc
+            dz = _solve(ev.G_z, -ev.g)
             step = 1.0
             while True:
                 zt = z + step * dz
                 try:
-                    evt = constraints.evaluate(self.surface, prof, self.drive, zt, p)
-                    nt = float(np.max(np.abs(evt.g)))
+                    evt = constraints.evaluate(self.surface, prof, self.drive, zt, p, self.integrator)
+                    nt = _norm(evt.g)
                 except (ArithmeticError, ValueError):
                     nt = math.inf
                 if nt < norm or step < 1e-3:
@@ -133,7 +146,8 @@ class Model:
         s_oa = math.hypot(fa.x - ds.o[0], fa.y - ds.o[1])
         if q_guess is None and self.drive.unknown_name == 'strain':
             fb = self.surface.frame(sb)
-            arc = wrap.integrate(self.surface, self.profile.scaled(0.0), sa, sb, 0.0, 0.0).s_ob
+            arc = wrap.integrate(self.surface, self.profile.scaled(0.0), sa, sb, 0.0, 0.0,
+                                 self.integrator).s_ob
             thin = s_oa + arc + math.hypot(ds.i[0] - fb.x, ds.i[1] - fb.y)
             q = thin / self.profile.l0 - 1.0
         return np.array([s_oa, sa, sb, q])
@@ -168,17 +182,14 @@ class Model:
         return self.pose(p, z, ev, its)
 
     def pose(self, p: float, z, ev: constraints.Evaluation, iterations: int = 0) -> Pose:
-        try:
-            dz = np.linalg.solve(ev.G_z, -ev.G_p)
-        except np.linalg.LinAlgError as exc:
-            raise SolveError(f'singular constraint Jacobian: {exc}') from exc
+        dz = _solve(ev.G_z, -ev.G_p)
         ds = ev.drive_state
         deps = ds.deps_dp + ds.deps_dq * dz[3]
         s_oa, sa, sb, q = (float(v) for v in z)
-        fa, fb = self.surface.frame(sa), self.surface.frame(sb)
+        fa, fb = ev.wrap.frame_a, ev.wrap.frame_b
         d = math.atan2(fa.nx * fb.ny - fa.ny * fb.nx, fa.nx * fb.nx + fa.ny * fb.ny)
         wrap_angle = d + 2.0 * math.pi * round(((sb - sa) - d) / (2.0 * math.pi))
-        pb = self.profile.at(ev.wrap.s_ob, ev.eps)
+        pb = ev.wrap.point_b
         e_cb = (pb.cos_a * fb.tx + pb.sin_a * fb.nx, pb.cos_a * fb.ty + pb.sin_a * fb.ny)
         r_b = (fb.x + pb.b * (pb.cos_a * fb.nx - pb.sin_a * fb.tx),
                fb.y + pb.b * (pb.cos_a * fb.ny - pb.sin_a * fb.ty))
@@ -186,13 +197,15 @@ class Model:
             p=float(p), s_oa=s_oa, sigma_a=sa, sigma_b=sb, q=q, s_ob=ev.wrap.s_ob,
             strain=ev.eps, length=self.profile.l0 * (1.0 + ev.eps), wrap_angle=wrap_angle,
             dz_dp=tuple(float(v) for v in dz), dlength_dp=float(self.profile.l0 * deps),
-            residual=float(np.max(np.abs(ev.g))), iterations=iterations,
+            residual=_norm(ev.g), iterations=iterations,
             o=tuple(ds.o), i=tuple(ds.i), e_cb=e_cb, r_b=r_b,
         )
 
+    def evaluate(self, z, p: float) -> constraints.Evaluation:
+        return constraints.evaluate(self.surface, self.profile, self.drive, z, p, self.integrator)
+
     def residual(self, pose: Pose) -> float:
-        ev = constraints.evaluate(self.surface, self.profile, self.drive, pose.z, pose.p)
-        return float(np.max(np.abs(ev.g)))
+        return _norm(self.evaluate(pose.z, pose.p).g)
 
     # ----------------------------------------------------------------- contour
     def contour(self, pose: Pose, n_wrap: int = 40, n_free: int = 8) -> np.ndarray:
@@ -204,8 +217,9 @@ class Model:
         """
         eps = pose.strain
         prof = self.profile
-        w = wrap.integrate(self.surface, prof, pose.sigma_a, pose.sigma_b, pose.s_oa, eps, dense=True)
-        mid = wrap.centerline_points(self.surface, prof, w, pose.sigma_a, pose.sigma_b, eps, n_wrap)
+        s_vals = wrap.s_along(self.surface, prof, pose.sigma_a, pose.sigma_b, pose.s_oa, eps, n_wrap,
+                              self.integrator)
+        mid = wrap.centerline_points(self.surface, prof, pose.sigma_a, pose.sigma_b, s_vals, eps)
 
         def free(start, direction, s0, s1):
             ex, ey = direction

@@ -29,10 +29,13 @@ import math
 from dataclasses import dataclass, replace
 from typing import NamedTuple
 
+from .kernel import STRETCH_AREA, STRETCH_NONE, STRETCH_POISSON, profile_point
+
 NO_CONTRACTION = 'none'
 AREA = 'area'
 POISSON = 'poisson'
 STRETCH_MODELS = (NO_CONTRACTION, AREA, POISSON)
+STRETCH_CODES = {NO_CONTRACTION: STRETCH_NONE, AREA: STRETCH_AREA, POISSON: STRETCH_POISSON}
 
 
 class ProfilePoint(NamedTuple):
@@ -93,15 +96,6 @@ class Profile:
     def scaled(self, scale: float) -> 'Profile':
         return replace(self, scale=scale)
 
-    def contraction(self, eps: float) -> tuple[float, float]:
-        """g(eps) and dg/deps of the lateral contraction model (Eq. 5.2, 5.88, 6.55)."""
-        if self.stretch == POISSON:
-            return 1.0 - self.nu * eps, -self.nu
-        if self.stretch == AREA:
-            k = 1.0 + eps
-            return 1.0 - 2.0 * self.nu * eps / k, -2.0 * self.nu / (k * k)
-        return 1.0, 0.0
-
     def strain_range(self) -> tuple[float, float]:
         """Open interval of strains for which the model is defined (g > 0, l > 0)."""
         # The area model's g = (1 + (1 - 2 nu) eps)/(1 + eps) stays > 0 for eps > -1.
@@ -109,31 +103,14 @@ class Profile:
             return -1.0, 1.0 / self.nu
         return -1.0, math.inf
 
+    @property
+    def kernel_args(self) -> tuple:
+        """(c0, c1, c2, l0, stretch code, nu, scale) for the kernels of ``kernel.py``."""
+        return (self.c0, self.c1, self.c2, self.l0, STRETCH_CODES[self.stretch], self.nu, self.scale)
+
     def at(self, s: float, eps: float) -> ProfilePoint:
         """b, alpha and their derivatives at centerline coordinate s, strain eps."""
-        k = 1.0 + eps
-        u = s / k
-        g, dg = self.contraction(eps)
-        g *= self.scale
-        dg *= self.scale
-        c1, c2 = self.c1, self.c2
-        B = self.c0 + u * (c1 + u * c2)
-        B1 = c1 + 2.0 * c2 * u
-        B2 = 2.0 * c2
-        b = g * B
-        bs = g * B1 / k
-        bss = g * B2 / (k * k)
-        bsss = 0.0                       # B''' = 0 for these quadratic shapes
-        be = dg * B - g * u * B1 / k
-        bse = dg * B1 / k - g * (u * B2 + B1) / (k * k)
-        bsse = dg * B2 / (k * k) - g * 2.0 * B2 / (k ** 3)
-        w = 1.0 + bs * bs
-        a_s = bss / w
-        a_ss = bsss / w - 2.0 * bs * bss * bss / (w * w)
-        a_e = bse / w
-        a_se = bsse / w - 2.0 * bs * bse * bss / (w * w)
-        c = 1.0 / math.sqrt(w)
-        return ProfilePoint(b, bs, c, bs * c, a_s, a_ss, be, a_e, a_se)
+        return ProfilePoint(*profile_point(*self.kernel_args, float(s), float(eps)))
 
 
 def cone(b_start: float, tan_alpha0: float, l0: float) -> Profile:

@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from .kernel import ellipse_frame
+
 
 class Frame(NamedTuple):
     """Local geometry of the surface at Q(sigma)."""
@@ -77,20 +79,7 @@ class Ellipse(Surface):
                 raise ValueError(f'Ellipse.{name} must be a finite number > 0, got {v!r}')
 
     def frame(self, sigma: float) -> Frame:
-        a1, a2 = self.a1, self.a2
-        c, s = math.cos(sigma), math.sin(sigma)
-        lam2 = a1 * a1 * s * s + a2 * a2 * c * c
-        lam = math.sqrt(lam2)
-        ab = a1 * a2
-        return Frame(
-            a1 * c, a2 * s,
-            -a1 * s / lam, a2 * c / lam,
-            a2 * c / lam, a1 * s / lam,
-            lam,
-            lam2 * lam / ab,
-            3.0 * (a1 * a1 - a2 * a2) * s * c * lam / ab,
-            ab / lam2,
-        )
+        return Frame(*ellipse_frame(self.a1, self.a2, float(sigma)))
 
     def contains(self, x: float, y: float) -> bool:
         return (x / self.a1) ** 2 + (y / self.a2) ** 2 <= 1.0

@@ -27,8 +27,9 @@ from typing import NamedTuple
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from . import kernel
 from .profile import Profile
-from .surface import Surface
+from .surface import Ellipse, Surface
 
 #: Relative and absolute tolerances of the inner integration (absolute in units of l0).
 INNER_RTOL = 1e-12
@@ -39,6 +40,35 @@ MIN_DENOMINATOR = 1e-6
 MAX_WRAP_SIGMA = 2.0 * math.pi
 #: Cap on right-hand-side evaluations of one inner integration.
 MAX_RHS_CALLS = 20000
+#: Largest step [rad of sigma] of the fast fixed-step RK4 path; its error against the
+#: reference (DOP853, rtol 1e-12) is measured in the tests.
+RK4_MAX_STEP = 0.01
+
+REFERENCE, FAST, AUTO = 'reference', 'fast', 'auto'
+
+
+def choose(method: str, surface: Surface) -> str:
+    """Resolve 'auto': the compiled RK4 kernel for an ellipse when numba is there."""
+    if method == AUTO:
+        return FAST if kernel.JIT and isinstance(surface, Ellipse) else REFERENCE
+    if method == FAST and not isinstance(surface, Ellipse):
+        raise ValueError('the fast inner integration supports the Ellipse surface only')
+    if method not in (FAST, REFERENCE):
+        raise ValueError(f'unknown integrator {method!r}; use auto, fast or reference')
+    return method
+
+
+def _rk4(surface: Ellipse, profile: Profile, sigma_a, sigma_b, s_oa, eps, n=None):
+    if n is None:
+        n = max(4, math.ceil((sigma_b - sigma_a) / RK4_MAX_STEP))
+    s, z, kv, status = kernel.rk4_wrap(surface.a1, surface.a2, *profile.kernel_args, float(sigma_a),
+                                       float(sigma_b), float(s_oa), float(eps), int(n), MIN_DENOMINATOR)
+    if status != kernel.WRAP_OK:
+        raise ArithmeticError({kernel.WRAP_LEFT_MUSCLE: f'wrapped centerline s = {s:.6g} leaves the muscle',
+                               kernel.WRAP_BAD_DENOMINATOR: '1 + b dalpha/ds <= 0 (Eq. 6.48)',
+                               kernel.WRAP_NOT_FINITE: 'inner integration produced a non-finite value'}
+                              [status])
+    return s, z, kv
 
 
 class Rates(NamedTuple):
@@ -51,26 +81,15 @@ class Rates(NamedTuple):
 
 def rates(surface: Surface, profile: Profile, sigma: float, s: float, eps: float) -> Rates:
     """Right-hand side of Eq. (6.47) and its partial derivatives at one point."""
-    fr = surface.frame(sigma)
-    p = profile.at(s, eps)
-    rho = fr.rho
-    num = rho * p.cos_a + p.b
-    den = 1.0 + p.b * p.a_s
-    if not den > MIN_DENOMINATOR:
-        raise ArithmeticError(f'1 + b dalpha/ds = {den:.3g} <= 0 at s = {s:.6g}: the profile '
+    return _rates_at(surface.frame(sigma), profile.at(s, eps), s)
+
+
+def _rates_at(fr, p, s) -> Rates:
+    r = kernel.rates_from(fr.rho, fr.drho, fr.dphi, *p)
+    if not r[5] > MIN_DENOMINATOR:
+        raise ArithmeticError(f'1 + b dalpha/ds = {r[5]:.3g} <= 0 at s = {s:.6g}: the profile '
                               'curves faster than the wrap can follow (Eq. 6.48)')
-    num_s = -rho * p.sin_a * p.a_s + p.tan_a
-    den_s = p.tan_a * p.a_s + p.b * p.a_ss
-    num_e = -rho * p.sin_a * p.a_e + p.b_e
-    den_e = p.b_e * p.a_s + p.b * p.a_se
-    F = num / den
-    return Rates(
-        fr.dphi * F,
-        fr.dphi * (num_s * den - num * den_s) / (den * den),
-        fr.dphi * (num_e * den - num * den_e) / (den * den),
-        p.b * fr.drho / (rho * num),
-        F,
-    )
+    return Rates(*r[:5])
 
 
 class Wrap(NamedTuple):
@@ -82,17 +101,62 @@ class Wrap(NamedTuple):
     ds_ob_ds_oa: float   # partial s_OB / partial s_OA = pull transmission (Eq. 6.44)
     f_a: float           # ds/dsigma at A
     f_b: float           # ds/dsigma at B
-    sol: object          # dense output s(sigma) (scipy OdeSolution) or None
+    frame_a: object      # surface Frame at sigma_A
+    point_a: object      # ProfilePoint at (s_OA, eps)
+    frame_b: object      # surface Frame at sigma_B
+    point_b: object      # ProfilePoint at (s_OB, eps)
+
+
+def _check_arc(sigma_a, sigma_b, max_wrap):
+    if not 0.0 <= sigma_b - sigma_a < max_wrap:
+        raise ArithmeticError(f'wrapped arc sigma_B - sigma_A = {sigma_b - sigma_a:.6g} outside '
+                              f'[0, {max_wrap:.6g})')
 
 
 def integrate(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float,
-              s_oa: float, eps: float, dense: bool = False,
+              s_oa: float, eps: float, method: str = AUTO,
               max_wrap: float = MAX_WRAP_SIGMA) -> Wrap:
     """Integrate Eq. (6.47) from sigma_A to sigma_B with the initial values of Eq. (6.50).
 
-    ``max_wrap`` bounds sigma_B - sigma_A; a spiral (section 3.2.3) may pass it explicitly.
+    ``method``: 'reference' (scipy DOP853, rtol INNER_RTOL), 'fast' (compiled fixed-step RK4)
+    or 'auto'. ``max_wrap`` bounds sigma_B - sigma_A; a spiral (section 3.2.3) may pass it.
     """
+    _check_arc(sigma_a, sigma_b, max_wrap)
+    fa, pa = surface.frame(sigma_a), profile.at(s_oa, eps)
+    ra = _rates_at(fa, pa, s_oa)
+    if sigma_b == sigma_a:
+        return Wrap(s_oa, 0.0, 0.0, 1.0, ra.f, ra.f, fa, pa, fa, pa)
+    if choose(method, surface) == FAST:
+        s_ob, kappa_eps, kappa_v = _rk4(surface, profile, sigma_a, sigma_b, s_oa, eps)
+    else:
+        s_ob, kappa_eps, kappa_v = _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps)[:, -1]
+    s_ob, kappa_eps, kappa_v = float(s_ob), float(kappa_eps), float(kappa_v)
+    if not math.isfinite(s_ob + kappa_eps + kappa_v):
+        raise ArithmeticError('inner integration produced a non-finite value')
+    fb, pb = surface.frame(sigma_b), profile.at(s_ob, eps)
+    rb = _rates_at(fb, pb, s_ob)
+    pull = math.exp(kappa_v) * fa.rho / fb.rho * rb.dsdphi / ra.dsdphi      # Eq. (6.44)
+    return Wrap(s_ob, kappa_eps, kappa_v, pull, ra.f, rb.f, fa, pa, fb, pb)
 
+
+def s_along(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float, s_oa: float,
+            eps: float, n: int, method: str = AUTO, max_wrap: float = MAX_WRAP_SIGMA) -> np.ndarray:
+    """s(sigma) at n equally spaced sigmas from sigma_A to sigma_B."""
+    _check_arc(sigma_a, sigma_b, max_wrap)
+    sig = np.linspace(sigma_a, sigma_b, n)
+    if sigma_b == sigma_a:
+        return np.full(n, float(s_oa))
+    if choose(method, surface) == FAST:
+        out = [float(s_oa)]
+        steps = max(1, math.ceil((sigma_b - sigma_a) / RK4_MAX_STEP / (n - 1)))
+        for k in range(n - 1):
+            out.append(_rk4(surface, profile, sig[k], sig[k + 1], out[-1], eps, steps)[0])
+        return np.array(out)
+    return _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps, sig)[0]
+
+
+def _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps, t_eval=None) -> np.ndarray:
+    """The reference path: scipy DOP853 on (s, kappa_eps, kappa_v); returns y (3, n)."""
     length = profile.l0 * (1.0 + eps)
     calls = [0]
 
@@ -105,37 +169,22 @@ def integrate(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float
         r = rates(surface, profile, sigma, y[0], eps)
         return (r.f, r.f_s * y[1] + r.f_e, r.h)
 
-    if not 0.0 <= sigma_b - sigma_a < max_wrap:
-        raise ArithmeticError(f'wrapped arc sigma_B - sigma_A = {sigma_b - sigma_a:.6g} outside '
-                              f'[0, {max_wrap:.6g})')
-    ra = rates(surface, profile, sigma_a, s_oa, eps)
-    if sigma_b == sigma_a:
-        return Wrap(s_oa, 0.0, 0.0, 1.0, ra.f, ra.f, None)
-    atol = INNER_ATOL * profile.l0
     out = solve_ivp(rhs, (sigma_a, sigma_b), (s_oa, 0.0, 0.0), method='DOP853',
-                    rtol=INNER_RTOL, atol=atol, dense_output=dense)
+                    rtol=INNER_RTOL, atol=INNER_ATOL * profile.l0, t_eval=t_eval)
     if out.status != 0:
         raise ArithmeticError(f'inner integration failed: {out.message}')
-    s_ob, kappa_eps, kappa_v = out.y[:, -1]
-    if not math.isfinite(s_ob + kappa_eps + kappa_v):
-        raise ArithmeticError('inner integration produced a non-finite value')
-    rb = rates(surface, profile, sigma_b, s_ob, eps)
-    rho_a = surface.frame(sigma_a).rho
-    rho_b = surface.frame(sigma_b).rho
-    pull = math.exp(kappa_v) * rho_a / rho_b * rb.dsdphi / ra.dsdphi      # Eq. (6.44)
-    return Wrap(float(s_ob), float(kappa_eps), float(kappa_v), pull, ra.f, rb.f,
-                out.sol if dense else None)
+    return out.y
 
 
-def centerline_points(surface: Surface, profile: Profile, wrap: Wrap, sigma_a: float,
-                      sigma_b: float, eps: float, n: int) -> np.ndarray:
-    """Wrapped centerline, outer and inner boundary at n sigmas (Eq. 3.27, Appendix A).
+def centerline_points(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float,
+                      s_vals: np.ndarray, eps: float) -> np.ndarray:
+    """Wrapped centerline, outer and inner boundary at the sigmas of ``s_along`` (Eq. 3.27).
 
     Returns an array (3, n, 2): centerline r_P, outer boundary r_P + b e_C_perp and
-    inner boundary r_P - b e_C_perp = x_Q. Needs ``wrap`` from ``integrate(dense=True)``.
+    inner boundary r_P - b e_C_perp = x_Q (Appendix A).
     """
+    n = len(s_vals)
     sig = np.linspace(sigma_a, sigma_b, n)
-    s_vals = wrap.sol(sig)[0] if wrap.sol is not None else np.full(n, wrap.s_ob)
     out = np.empty((3, n, 2))
     for i, (sg, s) in enumerate(zip(sig, s_vals)):
         fr = surface.frame(sg)
