@@ -2,6 +2,7 @@
 
 sweep     solve the configured muscle over a range of humerus angles (JSON or CSV)
 validate  the thesis' published numbers and closed forms next to ours
+bench     speed figures: tracker, cold solve, bead chain, node end to end at 1 kHz
 """
 from __future__ import annotations
 
@@ -97,6 +98,11 @@ def main(argv=None) -> int:
     vp = sub.add_parser('validate', help='thesis numbers next to ours')
     vp.add_argument('--json', action='store_true')
     vp.set_defaults(func=cmd_validate)
+    bp = sub.add_parser('bench', help='speed figures (prints a table; --json for machines)')
+    bp.add_argument('--json', action='store_true')
+    bp.add_argument('--smoke', action='store_true', help='a short run that only checks the benchmark runs')
+    bp.add_argument('--node-seconds', type=float, default=60.0, help='length of the 1 kHz node run [s]')
+    bp.set_defaults(func=lambda a: __import__('thickwrap_ros.bench', fromlist=['main']).main(a))
     args = ap.parse_args(argv)
     try:
         return args.func(args)

@@ -12,6 +12,7 @@ logs. Per muscle ``<m>`` from the ``muscles`` parameter:
 """
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import sys
@@ -23,7 +24,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParam
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from thickwrap_msgs.msg import MuscleContour, MuscleState
@@ -45,6 +46,7 @@ NODE_PARAMS = {
 }
 INTEGRATORS = ('auto', 'fast', 'reference')
 CONTOUR_RATE_RANGE = (0.1, 1000.0)
+JOINT_STATE_DEPTH = 200
 
 
 def _f(x) -> float:
@@ -135,7 +137,12 @@ class ThickWrapNode(Node):
                 self.get_logger().error(f'cannot write Rerun recording {path!r}: {exc}; logging disabled')
                 self.rerun = None
 
-        self.create_subscription(JointState, '/joint_states', self._on_joint_state, qos_profile_sensor_data)
+        # sensor-data QoS (best effort, volatile) with a deeper queue than its default 5, so
+        # that a 1 kHz stream survives the few milliseconds a contour publication takes
+        qos = QoSProfile(depth=JOINT_STATE_DEPTH, reliability=qos_profile_sensor_data.reliability,
+                         durability=qos_profile_sensor_data.durability,
+                         history=qos_profile_sensor_data.history)
+        self.create_subscription(JointState, '/joint_states', self._on_joint_state, qos)
         for m, mu in self.muscles.items():
             self.create_subscription(Float64, f'{m}/activation',
                                      lambda msg, mu=mu: self._on_activation(mu, msg), 10)
@@ -317,6 +324,9 @@ def main(args=None) -> int:
     code = 0
     try:
         node = ThickWrapNode()
+        # Everything allocated at start-up (numba, rclpy, rerun) is long-lived: keep it out of
+        # the collector's full passes, which otherwise stall a 1 kHz stream for tens of ms.
+        gc.freeze()
         rclpy.spin(node)
     except ConfigError as exc:
         print(f'thickwrap_node: invalid parameter: {exc}', file=sys.stderr)

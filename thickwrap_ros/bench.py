@@ -1,0 +1,255 @@
+"""Benchmarks: ``python -m thickwrap_ros bench [--json] [--smoke] [--node-seconds S]``.
+
+Measured side by side in one run on this machine:
+
+1. the tracker over a 1 kHz sampled abduction 0 -> 80 -> 0 deg at 0.5 Hz (per-update time,
+   worst residual), on the fast path and on the reference path;
+2. a cold position-level solve of the same poses (thin-string start, thickness continuation,
+   scipy reference inner integration) at the same residual;
+3. the bead chain against the continuous transmission in the Table 3.1 setting, at the
+   finest chains that fit in the run;
+4. the node end to end: a publisher process sends /joint_states at 1 kHz, this process
+   receives /deltoid/state, with Rerun logging on.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import numpy as np
+
+from .config import load_muscles
+from .solver import beads, wrap
+from .solver.tracker import Tracker
+from .validation import TABLE_3_1_ALPHA, TABLE_3_1_B0, TABLE_3_1_SURFACE
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def abduction(rate_hz: float, seconds: float, freq: float = 0.5, top_deg: float = 80.0):
+    t = np.arange(int(rate_hz * seconds)) / rate_hz
+    w = 2 * math.pi * freq
+    amp = math.radians(top_deg)
+    return amp * (1 - np.cos(w * t)) / 2, amp * w * np.sin(w * t) / 2
+
+
+def bench_tracker(integrator: str, seconds: float) -> dict:
+    model = load_muscles()[0].model(integrator)
+    th, vel = abduction(1000.0, seconds)
+    tr = Tracker(model)
+    tr.update(float(th[0]), float(vel[0]))        # first pose is a cold solve: not timed
+    times = np.empty(len(th) - 1)
+    worst = 0.0
+    for k in range(1, len(th)):
+        t0 = time.perf_counter()
+        smp = tr.update(float(th[k]), float(vel[k]))
+        times[k - 1] = time.perf_counter() - t0
+        worst = max(worst, smp.pose.residual)
+    return dict(updates=len(times), updates_per_s=1.0 / times.mean(), p50_us=1e6 * np.median(times),
+                p99_us=1e6 * np.percentile(times, 99), max_residual=worst, cold_solves=tr.cold_solves)
+
+
+def bench_cold(poses: int) -> dict:
+    model = load_muscles()[0].model('reference')
+    times, worst = [], 0.0
+    for th in np.radians(np.linspace(2, 78, poses)):
+        t0 = time.perf_counter()
+        pose = model.solve(float(th))
+        times.append(time.perf_counter() - t0)
+        worst = max(worst, pose.residual)
+    return dict(cold_ms=1e3 * statistics.median(times), max_residual=worst)
+
+
+def bench_beads(sizes) -> dict:
+    """Bead B chain time and error against the continuous transmission (Table 3.1 setting)."""
+    surf = TABLE_3_1_SURFACE
+    prof_args = (TABLE_3_1_B0, math.tan(TABLE_3_1_ALPHA))
+    from .solver.profile import cone
+    prof = cone(*prof_args, 1.0e4)
+    out = []
+    for n in sizes:
+        spacing = 29.231 * 7 / (n - 1)                      # the arc of Table 3.1
+        radii = beads.cone_radii(TABLE_3_1_B0, TABLE_3_1_ALPHA, n, spacing)
+        reps = max(1, 2000 // n)
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            sig = beads.chain(surf, radii, math.pi / 2, spacing)
+            b = beads.transmission_pairwise(surf, radii, sig)
+        t_bead = (time.perf_counter() - t0) / reps
+        ref = math.exp(wrap.integrate(surf, prof, sig[0], sig[-1], 0.0, 0.0, wrap.REFERENCE).kappa_v)
+        t0 = time.perf_counter()
+        for _ in range(200):
+            c = math.exp(wrap.integrate(surf, prof, sig[0], sig[-1], 0.0, 0.0).kappa_v)
+        t_cont = (time.perf_counter() - t0) / 200
+        out.append(dict(n=n, bead_error=abs(b - ref), continuous_error=abs(c - ref),
+                        bead_ms=1e3 * t_bead, continuous_ms=1e3 * t_cont, ratio=t_bead / t_cont))
+    return dict(rows=out)
+
+
+PUBLISHER = r'''
+import sys, time, rclpy
+from sensor_msgs.msg import JointState
+from rclpy.qos import qos_profile_sensor_data
+from thickwrap_ros.bench import abduction
+rate, seconds = float(sys.argv[1]), float(sys.argv[2])
+rclpy.init()
+node = rclpy.create_node('bench_publisher')
+pub = node.create_publisher(JointState, '/joint_states', qos_profile_sensor_data)
+end = time.monotonic() + 20.0
+while pub.get_subscription_count() < 1 and time.monotonic() < end:
+    time.sleep(0.05)
+time.sleep(1.0)
+th, vel = abduction(rate, seconds)
+t0 = time.perf_counter()
+for k in range(len(th)):
+    wait = t0 + k / rate - time.perf_counter()
+    if wait > 0:
+        time.sleep(wait)      # sleeping, not spinning: the machine has two cores for three processes
+    m = JointState()
+    ns = time.time_ns()
+    m.header.stamp.sec, m.header.stamp.nanosec = ns // 10**9, ns % 10**9
+    m.name = ['shoulder_abduction']
+    m.position = [float(th[k])]
+    m.velocity = [float(vel[k])]
+    pub.publish(m)
+print(len(th), flush=True)
+time.sleep(1.0)
+node.destroy_node()
+rclpy.try_shutdown()
+'''
+
+
+def _proc_stats(pid: int) -> tuple[float, float]:
+    """(RSS in MiB, user+system CPU seconds) of a process."""
+    with open(f'/proc/{pid}/status', encoding='ascii') as fh:
+        rss = next(int(line.split()[1]) for line in fh if line.startswith('VmRSS')) / 1024.0
+    with open(f'/proc/{pid}/stat', encoding='ascii') as fh:
+        fields = fh.read().rsplit(')', 1)[1].split()
+    cpu = (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+    return rss, cpu
+
+
+def bench_node(seconds: float, rate: float = 1000.0) -> dict:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from thickwrap_msgs.msg import MuscleState
+
+    exe = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros', 'thickwrap_node')
+    tmp = tempfile.mkdtemp(prefix='thickwrap_bench_')
+    rrd = os.path.join(tmp, 'bench.rrd')
+    node = subprocess.Popen([exe, '--ros-args', '-p', f'rrd_path:={rrd}'], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    rclpy.init()
+    rx = rclpy.create_node('bench_receiver')
+    lat, stamps, ok = [], [], [0]
+
+    def on_state(msg):
+        now = time.time_ns()
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        lat.append((now - stamp) * 1e-9)
+        stamps.append(stamp * 1e-9)
+        ok[0] += msg.status == MuscleState.OK
+
+    rx.create_subscription(MuscleState, '/deltoid/state', on_state, 1000)
+    ex = SingleThreadedExecutor()
+    ex.add_node(rx)
+    # spin() in a thread: repeated spin_once() rebuilds the wait set each call and cannot
+    # keep up with 1 kHz by itself
+    spinner = threading.Thread(target=ex.spin, daemon=True)
+    spinner.start()
+    try:
+        end = time.monotonic() + 60.0
+        while rx.count_publishers('/deltoid/state') < 1 and time.monotonic() < end:
+            time.sleep(0.05)
+        rss0, cpu0 = _proc_stats(node.pid)
+        pub = subprocess.Popen([sys.executable, '-c', PUBLISHER, str(rate), str(seconds)],
+                               stdout=subprocess.PIPE, text=True)
+        t_start = time.monotonic()
+        rss_samples = []
+        while pub.poll() is None:
+            time.sleep(0.05)
+            if time.monotonic() - t_start > 1.0 + len(rss_samples):
+                rss_samples.append(_proc_stats(node.pid)[0])
+        t_run = time.monotonic() - t_start
+        rss1, cpu1 = _proc_stats(node.pid)
+        time.sleep(2.0)
+        sent = int(pub.stdout.read().strip() or 0)
+    finally:
+        ex.shutdown(timeout_sec=1.0)
+        node.send_signal(2)
+        try:
+            node.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            node.kill()
+        rx.destroy_node()
+        rclpy.try_shutdown()
+    lat_ms = 1e3 * np.array(lat) if lat else np.array([math.nan])
+    half = len(rss_samples) // 2
+    worst = sorted(zip(lat_ms, np.array(stamps) - (stamps[0] if stamps else 0.0)), reverse=True)[:8]
+    return dict(sent=sent, answered=len(lat), answered_fraction=len(lat) / max(sent, 1), ok=ok[0],
+                latency_p50_ms=float(np.median(lat_ms)), latency_p99_ms=float(np.percentile(lat_ms, 99)),
+                rss_start_mib=rss0, rss_end_mib=rss1,
+                rss_growth_second_half_mib=(rss_samples[-1] - rss_samples[half]) if rss_samples else 0.0,
+                cpu_fraction=(cpu1 - cpu0) / t_run, rrd_bytes=os.path.getsize(rrd) if os.path.exists(rrd) else 0,
+                node_exit=node.returncode,
+                worst_latencies_ms_at_s=[(round(float(a), 2), round(float(t), 3)) for a, t in worst])
+
+
+def run(smoke: bool, node_seconds: float) -> dict:
+    seconds = 0.2 if smoke else 4.0
+    fast = bench_tracker('auto', seconds)
+    ref = bench_tracker('reference', 0.05 if smoke else 0.5)
+    cold = bench_cold(2 if smoke else 8)
+    per_update_ms = 1e3 / fast['updates_per_s']
+    out = dict(tracker=fast, tracker_reference=ref, cold=cold,
+               cold_over_update=cold['cold_ms'] / per_update_ms,
+               beads=bench_beads([8, 32] if smoke else [8, 32, 128, 256, 1024]))
+    out['node'] = bench_node(1.0 if smoke else node_seconds)
+    return out
+
+
+def print_table(r: dict) -> None:
+    t, tr, c, n = r['tracker'], r['tracker_reference'], r['cold'], r['node']
+    print('Tracker, 1 kHz abduction 0-80-0 deg at 0.5 Hz (one core)')
+    print(f'  fast path:      {t["updates_per_s"]:9.0f} updates/s   p50 {t["p50_us"]:7.1f} us   '
+          f'p99 {t["p99_us"]:7.1f} us   max residual {t["max_residual"]:.1e}   ({t["updates"]} updates)')
+    print(f'  reference path: {tr["updates_per_s"]:9.0f} updates/s   p50 {tr["p50_us"]:7.1f} us   '
+          f'p99 {tr["p99_us"]:7.1f} us   max residual {tr["max_residual"]:.1e}')
+    print(f'Cold position-level solve (reference path): {c["cold_ms"]:.1f} ms, residual {c["max_residual"]:.1e}'
+          f'  -> {r["cold_over_update"]:.0f}x a tracker update')
+    print('Bead chain (method B) vs continuous, Table 3.1 setting')
+    print('      N   bead error   cont. error    bead ms   cont. ms    ratio')
+    for b in r['beads']['rows']:
+        print(f'  {b["n"]:5d}   {b["bead_error"]:10.2e}   {b["continuous_error"]:10.2e}   {b["bead_ms"]:8.3f}'
+              f'   {b["continuous_ms"]:8.3f}   {b["ratio"]:6.0f}')
+    print('Node end to end (publisher process -> thickwrap_node -> this process), Rerun on')
+    print(f'  sent {n["sent"]}, answered {n["answered"]} ({100 * n["answered_fraction"]:.2f} %), OK {n["ok"]}')
+    print(f'  latency p50 {n["latency_p50_ms"]:.2f} ms, p99 {n["latency_p99_ms"]:.2f} ms')
+    print(f'  RSS {n["rss_start_mib"]:.1f} -> {n["rss_end_mib"]:.1f} MiB (second-half growth '
+          f'{n["rss_growth_second_half_mib"]:.2f} MiB), CPU {100 * n["cpu_fraction"]:.0f} % of a core, '
+          f'.rrd {n["rrd_bytes"] / 1e6:.1f} MB, node exit {n["node_exit"]}')
+
+
+def main(args) -> int:
+    r = run(args.smoke, args.node_seconds)
+    if args.json:
+        flat = dict(updates_per_s=r['tracker']['updates_per_s'], p50_us=r['tracker']['p50_us'],
+                    p99_us=r['tracker']['p99_us'], max_residual=r['tracker']['max_residual'],
+                    cold_solve_ms=r['cold']['cold_ms'], cold_over_update=r['cold_over_update'],
+                    bead_ratio=r['beads']['rows'][-1]['ratio'],
+                    node_answered_fraction=r['node']['answered_fraction'],
+                    latency_p50_ms=r['node']['latency_p50_ms'], latency_p99_ms=r['node']['latency_p99_ms'],
+                    rss_start_mib=r['node']['rss_start_mib'], rss_end_mib=r['node']['rss_end_mib'],
+                    cpu_fraction=r['node']['cpu_fraction'], details=r)
+        json.dump(flat, sys.stdout, indent=1, default=float)
+        sys.stdout.write('\n')
+    else:
+        print_table(r)
+    return 0
