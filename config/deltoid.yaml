@@ -15,7 +15,7 @@ thickwrap_node:
     frame_id: shoulder                  # frame of the contour and marker
     contour_rate_hz: 30.0               # rate of /<muscle>/contour, /<muscle>/marker and the Rerun contour
     rrd_path: deltoid.rrd               # Rerun recording; empty string disables logging
-    integrator: auto                    # inner integration: auto | fast (compiled RK4) | reference (scipy)
+    integrator: auto                    # inner integration: auto | fast (compiled fixed-step RK8) | reference (scipy)
     muscles: [deltoid]                  # one entry per strand; each has a block below
     deltoid:
       a1: 0.042                 # semi-axis of the humeral-head ellipse along x [m]     (thesis 4.2)

@@ -30,7 +30,12 @@ from .solver import beads, wrap
 from .solver.tracker import Tracker
 from .validation import TABLE_3_1_ALPHA, TABLE_3_1_B0, TABLE_3_1_SURFACE
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def node_executable() -> str:
+    """thickwrap_node of the colcon install space (where ``ros2 run`` looks)."""
+    from ament_index_python.packages import get_package_prefix
+    return os.path.join(get_package_prefix('thickwrap_ros'), 'lib', 'thickwrap_ros', 'thickwrap_node')
 
 
 def abduction(rate_hz: float, seconds: float, freq: float = 0.5, top_deg: float = 80.0):
@@ -136,16 +141,22 @@ def _proc_stats(pid: int) -> tuple[float, float]:
     return rss, cpu
 
 
-def bench_node(seconds: float, rate: float = 1000.0) -> dict:
+def bench_node(seconds: float, rate: float = 1000.0, baseline: bool = False) -> dict:
+    """Publisher process -> thickwrap_node -> receiver here; with ``baseline`` the receiver
+    listens to the publisher directly (no node), which shows what DDS and rclpy cost alone."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
     from thickwrap_msgs.msg import MuscleState
 
-    exe = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros', 'thickwrap_node')
+    exe = node_executable()
     tmp = tempfile.mkdtemp(prefix='thickwrap_bench_')
     rrd = os.path.join(tmp, 'bench.rrd')
-    node = subprocess.Popen([exe, '--ros-args', '-p', f'rrd_path:={rrd}'], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+    # the baseline runs a process that only sleeps in place of the node, to keep the RSS code path
+    cmd = [sys.executable, '-c', 'import time; time.sleep(3600)'] if baseline else \
+        [exe, '--ros-args', '-p', f'rrd_path:={rrd}']
+    node = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     rclpy.init()
     rx = rclpy.create_node('bench_receiver')
     lat, stamps, ok = [], [], [0]
@@ -155,9 +166,12 @@ def bench_node(seconds: float, rate: float = 1000.0) -> dict:
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         lat.append((now - stamp) * 1e-9)
         stamps.append(stamp * 1e-9)
-        ok[0] += msg.status == MuscleState.OK
+        ok[0] += baseline or msg.status == MuscleState.OK
 
-    rx.create_subscription(MuscleState, '/deltoid/state', on_state, 1000)
+    if baseline:
+        rx.create_subscription(JointState, '/joint_states', on_state, qos_profile_sensor_data)
+    else:
+        rx.create_subscription(MuscleState, '/deltoid/state', on_state, 1000)
     ex = SingleThreadedExecutor()
     ex.add_node(rx)
     # spin() in a thread: repeated spin_once() rebuilds the wait set each call and cannot
@@ -166,7 +180,7 @@ def bench_node(seconds: float, rate: float = 1000.0) -> dict:
     spinner.start()
     try:
         end = time.monotonic() + 60.0
-        while rx.count_publishers('/deltoid/state') < 1 and time.monotonic() < end:
+        while not baseline and rx.count_publishers('/deltoid/state') < 1 and time.monotonic() < end:
             time.sleep(0.05)
         rss0, cpu0 = _proc_stats(node.pid)
         pub = subprocess.Popen([sys.executable, '-c', PUBLISHER, str(rate), str(seconds)],
@@ -212,6 +226,7 @@ def run(smoke: bool, node_seconds: float) -> dict:
                cold_over_update=cold['cold_ms'] / per_update_ms,
                beads=bench_beads([8, 32] if smoke else [8, 32, 128, 256, 1024]))
     out['node'] = bench_node(1.0 if smoke else node_seconds)
+    out['dds_baseline'] = bench_node(1.0 if smoke else node_seconds, baseline=True)
     return out
 
 
@@ -235,6 +250,12 @@ def print_table(r: dict) -> None:
     print(f'  RSS {n["rss_start_mib"]:.1f} -> {n["rss_end_mib"]:.1f} MiB (second-half growth '
           f'{n["rss_growth_second_half_mib"]:.2f} MiB), CPU {100 * n["cpu_fraction"]:.0f} % of a core, '
           f'.rrd {n["rrd_bytes"] / 1e6:.1f} MB, node exit {n["node_exit"]}')
+    print(f'  worst latencies [ms @ s]: {n["worst_latencies_ms_at_s"][:4]}')
+    d = r['dds_baseline']
+    print('Baseline: publisher process -> receiver directly (no node), same machine and rate')
+    print(f'  sent {d["sent"]}, received {d["answered"]} ({100 * d["answered_fraction"]:.2f} %), '
+          f'latency p50 {d["latency_p50_ms"]:.2f} ms, p99 {d["latency_p99_ms"]:.2f} ms')
+    print(f'  worst latencies [ms @ s]: {d["worst_latencies_ms_at_s"][:4]}')
 
 
 def main(args) -> int:

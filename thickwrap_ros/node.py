@@ -41,7 +41,7 @@ NODE_PARAMS = {
     'contour_rate_hz': (Parameter.Type.DOUBLE, 'rate of contour, marker and Rerun contour [Hz]'),
     'rrd_path': (Parameter.Type.STRING, 'Rerun recording path; empty disables logging'),
     'muscles': (Parameter.Type.STRING_ARRAY, 'muscle names; each has a parameter block'),
-    'integrator': (Parameter.Type.STRING, 'inner integration: auto (compiled RK4 when numba is '
+    'integrator': (Parameter.Type.STRING, 'inner integration: auto (compiled fixed-step kernel when numba is '
                                           'installed), fast or reference (scipy DOP853)'),
 }
 INTEGRATORS = ('auto', 'fast', 'reference')

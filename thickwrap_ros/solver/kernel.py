@@ -6,14 +6,16 @@ integration (Eq. 6.47-6.49). They take and return plain floats, so numba can com
 them. ``JIT`` tells whether it did:
 
 - with numba installed (and THICKWRAP_NO_JIT unset) the functions are compiled and
-  ``rk4_wrap`` gives the fast inner integration;
+  ``erk_wrap`` gives the fast inner integration;
 - without it the same functions run as plain Python, and the solver uses scipy's
   ``solve_ivp`` (``wrap.integrate``) for the inner integration.
 
 Profiling the deltoid tracker showed that ``solve_ivp`` at rtol 1e-12 spends about 3 ms per
 inner integration (a few hundred right-hand-side calls at a few microseconds each plus its
 own overhead), which no Python-level change brings near the 100 us per update the node
-needs at 1 kHz; hence the compiled fixed-step kernel.
+needs at 1 kHz; hence the compiled fixed-step kernel. Measured on the deltoid arc: classical
+RK4 at 0.01 rad steps took 29 us for errors of 1e-11 (relative to l0); the eighth-order
+Dormand-Prince tableau at 0.1 rad steps takes 10 us for errors of 1e-14.
 """
 from __future__ import annotations
 
@@ -38,7 +40,7 @@ except ImportError:
 
 STRETCH_NONE, STRETCH_AREA, STRETCH_POISSON = 0, 1, 2
 
-#: Status codes of ``rk4_wrap``.
+#: Status codes of ``erk_wrap``.
 WRAP_OK, WRAP_LEFT_MUSCLE, WRAP_BAD_DENOMINATOR, WRAP_NOT_FINITE = 0, 1, 2, 3
 
 
@@ -112,37 +114,46 @@ def _rhs(a1, a2, c0, c1, c2, l0, stretch, nu, scale, eps, sigma, s, z):
 
 
 @jit
-def rk4_wrap(a1, a2, c0, c1, c2, l0, stretch, nu, scale, sigma_a, sigma_b, s_oa, eps, n,
-             min_den):
-    """Classical fourth-order Runge-Kutta over n equal steps of Eq. (6.47).
+def erk_wrap(a1, a2, c0, c1, c2, l0, stretch, nu, scale, sigma_a, sigma_b, s_oa, eps, n,
+             min_den, A, B, C):
+    """An explicit Runge-Kutta scheme (tableau A, B, C) over n equal steps of Eq. (6.47).
 
+    Used with the eighth-order tableau of Dormand and Prince that scipy's DOP853 uses,
+    without its error control: the step count comes from ``wrap.FIXED_MAX_STEP``.
     Returns (s_OB, kappa_eps, kappa_v, status); status is one of the WRAP_* codes.
     """
     length = l0 * (1.0 + eps)
     h = (sigma_b - sigma_a) / n
-    s, z, kv = s_oa, 0.0, 0.0
-    sg = sigma_a
-    for _ in range(n):
+    m = B.shape[0]
+    ks = np.empty(m)
+    kz = np.empty(m)
+    kv = np.empty(m)
+    s, z, v = s_oa, 0.0, 0.0
+    for step in range(n):
+        sg = sigma_a + step * h
         if not (0.0 <= s <= length):
-            return s, z, kv, WRAP_LEFT_MUSCLE
-        k1 = _rhs(a1, a2, c0, c1, c2, l0, stretch, nu, scale, eps, sg, s, z)
-        k2 = _rhs(a1, a2, c0, c1, c2, l0, stretch, nu, scale, eps, sg + 0.5 * h,
-                  s + 0.5 * h * k1[0], z + 0.5 * h * k1[1])
-        k3 = _rhs(a1, a2, c0, c1, c2, l0, stretch, nu, scale, eps, sg + 0.5 * h,
-                  s + 0.5 * h * k2[0], z + 0.5 * h * k2[1])
-        k4 = _rhs(a1, a2, c0, c1, c2, l0, stretch, nu, scale, eps, sg + h,
-                  s + h * k3[0], z + h * k3[1])
-        if min(k1[3], k2[3], k3[3], k4[3]) <= min_den:
-            return s, z, kv, WRAP_BAD_DENOMINATOR
-        s += h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-        z += h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-        kv += h / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
-        sg += h
-    if not (math.isfinite(s) and math.isfinite(z) and math.isfinite(kv)):
-        return s, z, kv, WRAP_NOT_FINITE
+            return s, z, v, WRAP_LEFT_MUSCLE
+        for j in range(m):
+            ss = s
+            zz = z
+            for q in range(j):
+                ss += h * A[j, q] * ks[q]
+                zz += h * A[j, q] * kz[q]
+            r = _rhs(a1, a2, c0, c1, c2, l0, stretch, nu, scale, eps, sg + C[j] * h, ss, zz)
+            if r[3] <= min_den:
+                return s, z, v, WRAP_BAD_DENOMINATOR
+            ks[j] = r[0]
+            kz[j] = r[1]
+            kv[j] = r[2]
+        for j in range(m):
+            s += h * B[j] * ks[j]
+            z += h * B[j] * kz[j]
+            v += h * B[j] * kv[j]
+    if not (math.isfinite(s) and math.isfinite(z) and math.isfinite(v)):
+        return s, z, v, WRAP_NOT_FINITE
     if not (0.0 <= s <= length):
-        return s, z, kv, WRAP_LEFT_MUSCLE
-    return s, z, kv, WRAP_OK
+        return s, z, v, WRAP_LEFT_MUSCLE
+    return s, z, v, WRAP_OK
 
 
 @jit

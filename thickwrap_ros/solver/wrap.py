@@ -26,6 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.integrate._ivp import dop853_coefficients as _dop853
 
 from . import kernel
 from .profile import Profile
@@ -40,15 +41,19 @@ MIN_DENOMINATOR = 1e-6
 MAX_WRAP_SIGMA = 2.0 * math.pi
 #: Cap on right-hand-side evaluations of one inner integration.
 MAX_RHS_CALLS = 20000
-#: Largest step [rad of sigma] of the fast fixed-step RK4 path; its error against the
-#: reference (DOP853, rtol 1e-12) is measured in the tests.
-RK4_MAX_STEP = 0.01
+#: Largest step [rad of sigma] of the fast fixed-step path (eighth-order Dormand-Prince
+#: tableau, the one scipy's DOP853 uses); its error against the reference is measured in
+#: the tests (about 1e-14 of l0 on the thesis' cases).
+FIXED_MAX_STEP = 0.1
+_A = np.ascontiguousarray(_dop853.A[:_dop853.N_STAGES, :_dop853.N_STAGES])
+_B = np.ascontiguousarray(_dop853.B)
+_C = np.ascontiguousarray(_dop853.C[:_dop853.N_STAGES])
 
 REFERENCE, FAST, AUTO = 'reference', 'fast', 'auto'
 
 
 def choose(method: str, surface: Surface) -> str:
-    """Resolve 'auto': the compiled RK4 kernel for an ellipse when numba is there."""
+    """Resolve 'auto': the compiled fixed-step kernel for an ellipse when numba is there."""
     if method == AUTO:
         return FAST if kernel.JIT and isinstance(surface, Ellipse) else REFERENCE
     if method == FAST and not isinstance(surface, Ellipse):
@@ -58,11 +63,12 @@ def choose(method: str, surface: Surface) -> str:
     return method
 
 
-def _rk4(surface: Ellipse, profile: Profile, sigma_a, sigma_b, s_oa, eps, n=None):
+def _fixed(surface: Ellipse, profile: Profile, sigma_a, sigma_b, s_oa, eps, n=None):
     if n is None:
-        n = max(4, math.ceil((sigma_b - sigma_a) / RK4_MAX_STEP))
-    s, z, kv, status = kernel.rk4_wrap(surface.a1, surface.a2, *profile.kernel_args, float(sigma_a),
-                                       float(sigma_b), float(s_oa), float(eps), int(n), MIN_DENOMINATOR)
+        n = max(1, math.ceil((sigma_b - sigma_a) / FIXED_MAX_STEP))
+    s, z, kv, status = kernel.erk_wrap(surface.a1, surface.a2, *profile.kernel_args, float(sigma_a),
+                                       float(sigma_b), float(s_oa), float(eps), int(n), MIN_DENOMINATOR,
+                                       _A, _B, _C)
     if status != kernel.WRAP_OK:
         raise ArithmeticError({kernel.WRAP_LEFT_MUSCLE: f'wrapped centerline s = {s:.6g} leaves the muscle',
                                kernel.WRAP_BAD_DENOMINATOR: '1 + b dalpha/ds <= 0 (Eq. 6.48)',
@@ -118,8 +124,8 @@ def integrate(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float
               max_wrap: float = MAX_WRAP_SIGMA) -> Wrap:
     """Integrate Eq. (6.47) from sigma_A to sigma_B with the initial values of Eq. (6.50).
 
-    ``method``: 'reference' (scipy DOP853, rtol INNER_RTOL), 'fast' (compiled fixed-step RK4)
-    or 'auto'. ``max_wrap`` bounds sigma_B - sigma_A; a spiral (section 3.2.3) may pass it.
+    ``method``: 'reference' (scipy DOP853, rtol INNER_RTOL), 'fast' (compiled fixed-step
+    eighth-order Runge-Kutta) or 'auto'. ``max_wrap`` bounds sigma_B - sigma_A; a spiral (section 3.2.3) may pass it.
     """
     _check_arc(sigma_a, sigma_b, max_wrap)
     fa, pa = surface.frame(sigma_a), profile.at(s_oa, eps)
@@ -127,7 +133,7 @@ def integrate(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float
     if sigma_b == sigma_a:
         return Wrap(s_oa, 0.0, 0.0, 1.0, ra.f, ra.f, fa, pa, fa, pa)
     if choose(method, surface) == FAST:
-        s_ob, kappa_eps, kappa_v = _rk4(surface, profile, sigma_a, sigma_b, s_oa, eps)
+        s_ob, kappa_eps, kappa_v = _fixed(surface, profile, sigma_a, sigma_b, s_oa, eps)
     else:
         s_ob, kappa_eps, kappa_v = _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps)[:, -1]
     s_ob, kappa_eps, kappa_v = float(s_ob), float(kappa_eps), float(kappa_v)
@@ -148,9 +154,9 @@ def s_along(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float, 
         return np.full(n, float(s_oa))
     if choose(method, surface) == FAST:
         out = [float(s_oa)]
-        steps = max(1, math.ceil((sigma_b - sigma_a) / RK4_MAX_STEP / (n - 1)))
+        steps = max(1, math.ceil((sigma_b - sigma_a) / FIXED_MAX_STEP / (n - 1)))
         for k in range(n - 1):
-            out.append(_rk4(surface, profile, sig[k], sig[k + 1], out[-1], eps, steps)[0])
+            out.append(_fixed(surface, profile, sig[k], sig[k + 1], out[-1], eps, steps)[0])
         return np.array(out)
     return _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps, sig)[0]
 
