@@ -29,3 +29,17 @@ thickwrap_node:
       joint_to_insertion: 0.1125  # |JI| on the humerus [m]                             (thesis 11.25)
       min_angle: -0.2           # valid humerus angle range [rad]
       max_angle: 1.75
+      # Hill-type force model (thickwrap_ros/solver/muscle.py). Middle deltoid (DELT2) of
+      # Holzbaur, Murray, Delp (2005), A model of the upper extremity for simulating
+      # musculoskeletal surgery and analyzing neuromuscular control, Ann Biomed Eng 33:829-840:
+      # F_max 1142.6 N, l_opt 0.1078 m, l_TS 0.1095 m, pennation 15 deg, v_max 10 l_opt/s.
+      # Their l_opt + l_TS = 0.2173 m exceeds this planar muscle's range (0.224 m arm hanging
+      # to 0.160 m abducted); both lengths are scaled by 0.8836 so that l_opt + l_TS equals
+      # the mid-range length 0.192 m. The fibre then spans about 0.71 to 1.36 l_opt.
+      max_isometric_force: 1142.6         # [N]
+      optimal_fiber_length: 0.09525       # 0.1078 x 0.8836 [m]
+      tendon_slack_length: 0.09675        # 0.1095 x 0.8836 [m]
+      pennation_angle: 0.2618             # 15 deg [rad]
+      max_contraction_velocity: 10.0      # [optimal fibre lengths / s]
+      activation_time_constant: 0.015     # [s], De Groote et al. (2016)
+      deactivation_time_constant: 0.060   # [s], De Groote et al. (2016)

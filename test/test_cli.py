@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from thickwrap_ros.config import ConfigError, load_muscles, muscle_from_mapping
+from thickwrap_ros.config import MUSCLE_FIELDS, ConfigError, load_muscles, muscle_from_mapping
 
 
 def run(*args):
@@ -48,9 +48,7 @@ def test_validate_json():
 
 
 def test_bad_config_names_the_field(tmp_path):
-    base = {k: getattr(load_muscles()[0], k) for k in
-            ('a1', 'a2', 'l0', 'b0', 'bmax', 'nu', 'origin', 'joint_centre', 'joint_to_insertion',
-             'min_angle', 'max_angle')}
+    base = {k: getattr(load_muscles()[0], k) for k in MUSCLE_FIELDS}
     for key, value, text in (('a1', -1.0, 'deltoid.a1'), ('bmax', -0.01, 'deltoid.bmax'),
                              ('nu', 0.6, 'deltoid.nu'), ('origin', (0.0, 0.01), 'inside'),
                              ('joint_to_insertion', 0.005, 'too short')):

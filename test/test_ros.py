@@ -100,6 +100,23 @@ def test_activation_is_carried(ros):
     assert ros['send'](0.4, sec=5).activation == 1.0
 
 
+def test_force_and_torque_arrive(ros):
+    ros['act'].publish(Float64(data=0.0))
+    ros['spin_until'](lambda: ros['node'].muscles['deltoid'].activation == 0.0, 5.0)
+    out = ros['send'](0.0, sec=20)
+    ros['send'](0.0, sec=21)
+    out = ros['send'](0.0, sec=22)
+    assert out.activation_state == 0.0
+    assert out.force == out.passive_force > 0          # stretched past optimum: passive only
+    ros['act'].publish(Float64(data=1.0))
+    ros['spin_until'](lambda: ros['node'].muscles['deltoid'].activation == 1.0, 5.0)
+    ros['send'](0.8, sec=23)
+    out = ros['send'](0.8, sec=24)                    # 1 s later: activation has settled
+    assert out.activation_state == pytest.approx(1.0, abs=1e-9)
+    assert out.force > out.passive_force
+    assert out.torque == pytest.approx(out.force * out.moment_arm, rel=1e-12) and out.torque > 0
+
+
 def test_bad_input_gives_status_and_recovers(ros):
     out = ros['send'](0.4, name='elbow', sec=6)
     assert out.status == MuscleState.BAD_INPUT and 'shoulder_abduction' in out.status_message
@@ -153,7 +170,8 @@ def test_demo_recording_reads_back():
     for chunk in RrdReader(path).stream():
         rows[chunk.entity_path.lstrip('/')] += chunk.to_record_batch().num_rows
     series = [rows[f'series/deltoid/{q}'] for q in ('length', 'length_rate', 'moment_arm',
-                                                     'line_of_action_moment_arm', 'strain', 'activation')]
+                                                     'line_of_action_moment_arm', 'strain', 'activation',
+                                                     'activation_state', 'force', 'torque')]
     assert min(series) == max(series) > 50            # ~2 s of 100 Hz samples
     for e in ('centerline', 'outer_boundary', 'inner_boundary', 'humerus'):
         assert 5 < rows[f'shoulder/deltoid/{e}'] <= series[0]

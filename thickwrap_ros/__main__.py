@@ -13,15 +13,20 @@ import math
 import sys
 
 from .config import ConfigError, load_muscles
+from .solver.muscle import muscle_force
 from .solver.pose import SolveError
 from .solver.tracker import Tracker
 
 SWEEP_FIELDS = ['theta', 'length', 'moment_arm', 'line_of_action_moment_arm', 'strain',
-                'sigma_a', 'sigma_b', 's_oa', 's_ob', 'wrap_angle', 'in_contact', 'residual', 'status']
+                'sigma_a', 'sigma_b', 's_oa', 's_ob', 'wrap_angle', 'in_contact', 'residual',
+                'activation', 'force', 'passive_force', 'torque', 'status']
 
 
-def sweep_records(muscle, start_deg: float, stop_deg: float, steps: int) -> list[dict]:
+def sweep_records(muscle, start_deg: float, stop_deg: float, steps: int,
+                  activation: float = 0.0) -> list[dict]:
+    """Static poses; force and torque at a steady activation and zero length rate."""
     tracker = Tracker(muscle.model())
+    hill_params = muscle.hill()
     out = []
     for k in range(steps):
         th = math.radians(start_deg + (stop_deg - start_deg) * k / max(steps - 1, 1))
@@ -37,6 +42,9 @@ def sweep_records(muscle, start_deg: float, stop_deg: float, steps: int) -> list
                 tracker.reset()
             else:
                 p = smp.pose
+                hill = muscle_force(activation, p.length, 0.0, hill_params)
+                rec.update(activation=activation, force=hill.force, passive_force=hill.passive_force,
+                           torque=hill.force * smp.moment_arm)
                 rec.update(length=p.length, moment_arm=smp.moment_arm,
                            line_of_action_moment_arm=smp.line_of_action_moment_arm,
                            strain=p.strain, sigma_a=p.sigma_a, sigma_b=p.sigma_b, s_oa=p.s_oa,
@@ -53,7 +61,9 @@ def cmd_sweep(args) -> int:
         raise ConfigError(f'no muscle named {args.muscle!r} in the configuration')
     if args.steps < 1:
         raise ConfigError('--steps must be >= 1')
-    recs = sweep_records(muscle, args.start_deg, args.stop_deg, args.steps)
+    if not 0.0 <= args.activation <= 1.0:
+        raise ConfigError('--activation must lie in [0, 1]')
+    recs = sweep_records(muscle, args.start_deg, args.stop_deg, args.steps, args.activation)
     if args.format == 'json':
         json.dump({'muscle': muscle.name, 'units': 'SI (m, rad)', 'records': recs}, sys.stdout, indent=1)
         sys.stdout.write('\n')
@@ -94,6 +104,7 @@ def main(argv=None) -> int:
     sp.add_argument('--stop-deg', type=float, default=90.0)
     sp.add_argument('--steps', type=int, default=19)
     sp.add_argument('--format', choices=['json', 'csv'], default='json')
+    sp.add_argument('--activation', type=float, default=0.0, help='steady activation for force and torque')
     sp.set_defaults(func=cmd_sweep)
     vp = sub.add_parser('validate', help='thesis numbers next to ours')
     vp.add_argument('--json', action='store_true')

@@ -14,6 +14,7 @@ from typing import NamedTuple
 import yaml
 
 from .solver.drives import HumerusDrive
+from .solver.muscle import HillParameters
 from .solver.pose import Model
 from .solver.profile import deltoid_parabola
 from .solver.surface import Ellipse
@@ -41,6 +42,14 @@ MUSCLE_FIELDS: dict[str, Field] = {
     'joint_to_insertion': Field('double', 1e-3, 2.0, 'distance |JI| from J to the insertion [m]'),
     'min_angle': Field('double', -math.pi, math.pi, 'smallest valid humerus angle [rad]'),
     'max_angle': Field('double', -math.pi, math.pi, 'largest valid humerus angle [rad]'),
+    'max_isometric_force': Field('double', 1e-3, 1e5, 'Hill model: maximum isometric force [N]'),
+    'optimal_fiber_length': Field('double', 1e-3, 1.0, 'Hill model: optimal fibre length [m]'),
+    'tendon_slack_length': Field('double', 0.0, 1.0, 'Hill model: tendon slack length [m]'),
+    'pennation_angle': Field('double', 0.0, 1.2, 'Hill model: pennation at optimal length [rad]'),
+    'max_contraction_velocity': Field('double', 0.1, 50.0,
+                                      'Hill model: maximum contraction velocity [l_opt/s]'),
+    'activation_time_constant': Field('double', 1e-4, 1.0, 'activation time constant [s]'),
+    'deactivation_time_constant': Field('double', 1e-4, 1.0, 'deactivation time constant [s]'),
 }
 
 
@@ -62,6 +71,19 @@ class MuscleConfig:
     joint_to_insertion: float
     min_angle: float
     max_angle: float
+    max_isometric_force: float
+    optimal_fiber_length: float
+    tendon_slack_length: float
+    pennation_angle: float
+    max_contraction_velocity: float
+    activation_time_constant: float
+    deactivation_time_constant: float
+
+    def hill(self) -> HillParameters:
+        return HillParameters(self.max_isometric_force, self.optimal_fiber_length,
+                              self.tendon_slack_length, self.pennation_angle,
+                              self.max_contraction_velocity, self.activation_time_constant,
+                              self.deactivation_time_constant)
 
     def model(self, integrator: str = 'auto') -> Model:
         return Model(Ellipse(self.a1, self.a2),

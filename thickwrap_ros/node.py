@@ -32,6 +32,7 @@ from visualization_msgs.msg import Marker
 
 from .config import (MUSCLE_FIELDS, ConfigError, MuscleConfig, default_config_path, load_parameters,
                      muscle_from_mapping)
+from .solver.muscle import Activation, muscle_force
 from .solver.pose import SolveError
 from .solver.tracker import Tracker
 
@@ -66,6 +67,7 @@ class Muscle:
         self.contour_pub = node.create_publisher(MuscleContour, f'{cfg.name}/contour', 10)
         self.marker_pub = node.create_publisher(Marker, f'{cfg.name}/marker', 10)
         self.activation = 0.0
+        self.activation_state = Activation(cfg.hill())
         self.activation_warned = False
         self.latest = None            # (stamp msg, Sample) of the last good solve
         self.latest_published = None
@@ -173,6 +175,7 @@ class ThickWrapNode(Node):
                 return SetParametersResult(successful=False, reason=str(exc))
             mu.cfg = cfg
             mu.tracker = mu.new_tracker(cfg)
+            mu.activation_state = Activation(cfg.hill(), mu.activation_state.a)
         if 'joint_name' in [p.name for p in params]:
             self.joint_name = next(p.value for p in params if p.name == 'joint_name')
         return SetParametersResult(successful=True)
@@ -233,6 +236,8 @@ class ThickWrapNode(Node):
             theta_dot = float(msg.velocity[k])
         elif mu.last_t is not None and t > mu.last_t:
             theta_dot = (theta - mu.last_theta) / (t - mu.last_t)
+        act = mu.activation_state.step(mu.activation, t - mu.last_t if mu.last_t is not None else 0.0)
+        out.activation_state = _f(act)
         mu.last_t, mu.last_theta = t, theta
         try:
             smp = mu.tracker.update(theta, theta_dot)
@@ -240,13 +245,17 @@ class ThickWrapNode(Node):
             mu.tracker.reset()
             return fail(MuscleState.SOLVER_FAILED, f'no solution at {theta:.4f} rad: {exc}')
         p = smp.pose
+        hill = muscle_force(act, p.length, smp.length_rate, mu.cfg.hill())
+        torque = hill.force * smp.moment_arm
         values = (p.length, smp.length_rate, smp.moment_arm, smp.line_of_action_moment_arm,
-                  p.strain, p.wrap_angle)
+                  p.strain, p.wrap_angle, hill.force, hill.passive_force, torque,
+                  hill.normalized_fiber_length)
         if not all(math.isfinite(v) for v in values):
             mu.tracker.reset()
             return fail(MuscleState.SOLVER_FAILED, 'solver returned a non-finite value')
-        out.length, out.length_rate, out.moment_arm, out.line_of_action_moment_arm, out.strain, \
-            out.wrap_angle = (float(v) for v in values)
+        (out.length, out.length_rate, out.moment_arm, out.line_of_action_moment_arm, out.strain,
+         out.wrap_angle, out.force, out.passive_force, out.torque,
+         out.normalized_fiber_length) = (float(v) for v in values)
         out.in_contact = bool(p.in_contact)
         out.status = MuscleState.OK
         mu.solves += 1
@@ -254,7 +263,8 @@ class ThickWrapNode(Node):
         mu.latest = (msg.header.stamp, smp)
         if self.rerun is not None:
             self.rerun.scalars(mu.cfg.name, t, (p.length, smp.length_rate, smp.moment_arm,
-                                                 smp.line_of_action_moment_arm, p.strain, mu.activation))
+                                                 smp.line_of_action_moment_arm, p.strain, mu.activation,
+                                                 act, hill.force, torque))
         return out
 
     def _on_contour_timer(self) -> None:

@@ -5,7 +5,8 @@ Entities:
 - ``shoulder/<muscle>/humerus``, ``.../centerline``, ``.../outer_boundary``,
   ``.../inner_boundary`` (the contour, at the contour rate);
 - ``series/<muscle>/<quantity>`` for length, length_rate, moment_arm,
-  line_of_action_moment_arm, strain, activation (every sample).
+  line_of_action_moment_arm, strain, activation, activation_state, force, torque
+  (every sample).
 
 All series sit on the timeline ``stamp`` taken from the input JointState stamps.
 Scalars are queued and sent in batches with ``send_columns``; one ``log`` per sample
@@ -18,7 +19,8 @@ import threading
 
 import numpy as np
 
-SERIES = ('length', 'length_rate', 'moment_arm', 'line_of_action_moment_arm', 'strain', 'activation')
+SERIES = ('length', 'length_rate', 'moment_arm', 'line_of_action_moment_arm', 'strain', 'activation',
+          'activation_state', 'force', 'torque')
 TIMELINE = 'stamp'
 #: Scalars are sent when this many samples are queued, or at ``flush_period`` seconds.
 BATCH = 200
