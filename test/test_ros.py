@@ -49,12 +49,12 @@ def ros():
         if velocity is not None:
             m.velocity = [float(velocity)]
         n = len(got['state'])
-        # discovery: resend until the node answers
+        # discovery: resend until the node answers; the answer to the first copy counts
         for _ in range(100):
             js.publish(m)
             if spin_until(lambda: len(got['state']) > n, 0.1):
                 break
-        return got['state'][-1]
+        return got['state'][n]
 
     yield dict(node=node, peer=peer, send=send, act=act, got=got, spin_until=spin_until)
     ex.shutdown()
@@ -177,3 +177,93 @@ def test_demo_recording_reads_back():
         assert 5 < rows[f'shoulder/deltoid/{e}'] <= series[0]
     for e in ('shoulder/surface', 'shoulder/origin', 'shoulder/joint'):
         assert rows[e] == 1
+
+
+def test_every_bad_input_gets_a_status_and_no_nan(ros):
+    send, got = ros['send'], ros['got']
+    peer = ros['peer']
+    js = peer.create_publisher(JointState, '/joint_states', 10)
+
+    def raw(msg):
+        n = len(got['state'])
+        for _ in range(100):
+            js.publish(msg)
+            if ros['spin_until'](lambda: len(got['state']) > n, 0.1):
+                break
+        return got['state'][n]
+
+    assert send(0.5, sec=100).status == MuscleState.OK
+    assert send(math.inf, sec=101).status == MuscleState.BAD_INPUT
+    assert send(-math.inf, sec=102).status == MuscleState.BAD_INPUT
+    m = JointState()
+    m.header.stamp.sec = 103
+    assert raw(m).status == MuscleState.BAD_INPUT                        # empty arrays
+    m = JointState()
+    m.header.stamp.sec = 104
+    m.name = ['shoulder_abduction', 'elbow']
+    m.position = [0.3]
+    out = raw(m)
+    assert out.status == MuscleState.BAD_INPUT and 'positions' in out.status_message
+    assert send(50.0, sec=105).status == MuscleState.OUT_OF_RANGE
+    assert send(0.5, sec=99).status == MuscleState.BAD_INPUT            # stamp went backwards
+    assert send(0.5, sec=100).status == MuscleState.BAD_INPUT           # stamp repeated (last OK: 100)
+    for a in (math.nan, -0.5, 7.0):
+        ros['act'].publish(Float64(data=a))
+    ros['spin_until'](lambda: False, 0.5)
+    act = ros['node'].muscles['deltoid'].activation
+    assert 0.0 <= act <= 1.0
+    # a burst at 10 kHz: the node stays up and answers what it takes
+    n = len(got['state'])
+    for k in range(2000):
+        m = JointState()
+        m.header.stamp.sec = 200
+        m.header.stamp.nanosec = k * 100_000
+        m.name = ['shoulder_abduction']
+        m.position = [0.2 + 1e-4 * k]
+        js.publish(m)
+    ros['spin_until'](lambda: len(got['state']) >= n + 2000, 10.0)
+    assert len(got['state']) > n
+    out = send(0.7, sec=300)
+    assert out.status == MuscleState.OK and out.length > 0.15            # recovery
+    ref = Tracker(load_muscles()[0].model()).update(0.7)
+    assert out.length == pytest.approx(ref.pose.length, rel=1e-12)
+    numeric = ('length', 'length_rate', 'moment_arm', 'line_of_action_moment_arm', 'strain', 'activation',
+               'wrap_angle', 'activation_state', 'force', 'passive_force', 'torque', 'normalized_fiber_length')
+    for o in got['state']:
+        assert all(math.isfinite(getattr(o, f)) for f in numeric)
+        assert (o.status == MuscleState.OK) == (o.status_message == '')
+
+
+def test_sigterm_leaves_a_complete_recording(tmp_path):
+    from rerun.chunk import RrdReader
+    exe = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros')
+    rrd = tmp_path / 'run.rrd'
+    node = subprocess.Popen([os.path.join(exe, 'thickwrap_node'), '--ros-args', '-p', f'rrd_path:={rrd}'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    src = subprocess.Popen([os.path.join(exe, 'abduction_source'), '--ros-args', '-p', 'cycles:=0.0'],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(6.0)
+        node.send_signal(15)
+        _, err = node.communicate(timeout=30)
+    finally:
+        src.send_signal(2)
+        src.wait(timeout=30)
+    assert node.returncode == 0, err[-2000:]
+    assert 'recording complete' in err
+    n = sum(c.to_record_batch().num_rows for c in RrdReader(str(rrd)).stream()
+            if c.entity_path.endswith('series/deltoid/length'))
+    assert n > 50
+
+
+def test_unwritable_recording_path_warns_and_runs(tmp_path):
+    exe = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros', 'thickwrap_node')
+    bad = tmp_path / 'missing_dir' / 'x.rrd'
+    node = subprocess.Popen([exe, '--ros-args', '-p', f'rrd_path:={bad}'], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(5.0)
+    alive = node.poll() is None
+    node.send_signal(2)
+    out, err = node.communicate(timeout=30)
+    assert alive and node.returncode == 0
+    assert 'cannot write Rerun recording' in out + err and 'logging disabled' in out + err

@@ -225,8 +225,9 @@ class ThickWrapNode(Node):
         theta = float(msg.position[k])
         if not math.isfinite(theta):
             return fail(MuscleState.BAD_INPUT, f'position of {self.joint_name!r} is {theta}')
-        if mu.last_t is not None and t < mu.last_t:
-            return fail(MuscleState.BAD_INPUT, f'stamp {t:.9f} s is older than the previous {mu.last_t:.9f} s')
+        if mu.last_t is not None and t <= mu.last_t:
+            word = 'repeats' if t == mu.last_t else 'is older than'
+            return fail(MuscleState.BAD_INPUT, f'stamp {t:.9f} s {word} the previous {mu.last_t:.9f} s')
         if not mu.cfg.min_angle <= theta <= mu.cfg.max_angle:
             mu.tracker.reset()
             return fail(MuscleState.OUT_OF_RANGE, f'angle {theta:.4f} rad outside '
@@ -239,11 +240,11 @@ class ThickWrapNode(Node):
         act = mu.activation_state.step(mu.activation, t - mu.last_t if mu.last_t is not None else 0.0)
         out.activation_state = _f(act)
         mu.last_t, mu.last_theta = t, theta
-        try:
-            smp = mu.tracker.update(theta, theta_dot)
-        except (SolveError, ArithmeticError, ValueError) as exc:
-            mu.tracker.reset()
-            return fail(MuscleState.SOLVER_FAILED, f'no solution at {theta:.4f} rad: {exc}')
+        res = mu.tracker.try_update(theta, theta_dot)
+        if res.sample is None:
+            code = {'OUT_OF_RANGE': MuscleState.OUT_OF_RANGE, 'BAD_INPUT': MuscleState.BAD_INPUT}
+            return fail(code.get(res.status, MuscleState.SOLVER_FAILED), res.message)
+        smp = res.sample
         p = smp.pose
         hill = muscle_force(act, p.length, smp.length_rate, mu.cfg.hill())
         torque = hill.force * smp.moment_arm

@@ -133,7 +133,11 @@ class Model:
 
     # --------------------------------------------------------------- cold solve
     def thin_guess(self, p: float, q_guess: float | None = None) -> np.ndarray:
-        """Unknowns of the thin string: tangent points from O and to I, arc between."""
+        """Unknowns of the thin string: tangent points from O and to I, arc between.
+
+        When the straight line O-I clears the surface the thin string does not wrap; the
+        guess is then the analytic continuation with a small negative arc (see contact.py).
+        """
         q = 0.0 if q_guess is None else q_guess
         ds = self.drive.evaluate(p, q)
         sa = self.surface.tangent_sigma(*ds.o, leaving=False)
@@ -142,13 +146,21 @@ class Model:
             sb += 2.0 * math.pi
         while sb - sa > 2.0 * math.pi:
             sb -= 2.0 * math.pi
+        if self.surface.segment_clears(ds.o, ds.i):
+            sb -= 2.0 * math.pi
         fa = self.surface.frame(sa)
         s_oa = math.hypot(fa.x - ds.o[0], fa.y - ds.o[1])
         if q_guess is None and self.drive.unknown_name == 'strain':
-            fb = self.surface.frame(sb)
-            arc = wrap.integrate(self.surface, self.profile.scaled(0.0), sa, sb, 0.0, 0.0,
-                                 self.integrator).s_ob
-            thin = s_oa + arc + math.hypot(ds.i[0] - fb.x, ds.i[1] - fb.y)
+            if sb > sa:
+                fb = self.surface.frame(sb)
+                try:
+                    arc = wrap.integrate(self.surface, self.profile.scaled(0.0), sa, sb, 0.0, 0.0,
+                                         self.integrator).s_ob
+                except ArithmeticError as exc:
+                    raise SolveError(f'no thin-string start: {exc}') from exc
+                thin = s_oa + arc + math.hypot(ds.i[0] - fb.x, ds.i[1] - fb.y)
+            else:
+                thin = math.dist(ds.o, ds.i)
             q = thin / self.profile.l0 - 1.0
         return np.array([s_oa, sa, sb, q])
 

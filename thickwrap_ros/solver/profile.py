@@ -81,7 +81,7 @@ class Profile:
         if not 0.0 <= self.nu <= 0.5:
             raise ValueError(f'Profile.nu must lie in [0, 0.5], got {self.nu!r}')
         if min(self.unstretched(0.0), self.unstretched(self.l0),
-               self.unstretched(self._vertex())) < 0.0:
+               self.unstretched(self._vertex())) < -1e-12 * self.l0:      # rounding allowed
             raise ValueError('Profile thickness must be >= 0 along the whole muscle')
 
     def _vertex(self) -> float:

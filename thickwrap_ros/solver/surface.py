@@ -17,6 +17,8 @@ from typing import NamedTuple
 
 from .kernel import ellipse_frame
 
+CLOSEST_MAX_ITER = 50
+
 
 class Frame(NamedTuple):
     """Local geometry of the surface at Q(sigma)."""
@@ -41,6 +43,14 @@ class Surface:
 
     def contains(self, x: float, y: float) -> bool:  # pragma: no cover - interface
         """True when the point lies inside the curve (or on it)."""
+        raise NotImplementedError
+
+    def closest(self, x: float, y: float) -> tuple[float, float]:  # pragma: no cover - interface
+        """(signed distance, sigma) of the closest surface point; negative inside."""
+        raise NotImplementedError
+
+    def segment_clears(self, p, q) -> bool:  # pragma: no cover - interface
+        """True when the straight segment p-q does not meet the surface."""
         raise NotImplementedError
 
     def tangent_sigma(self, x: float, y: float, leaving: bool) -> float:  # pragma: no cover
@@ -83,6 +93,32 @@ class Ellipse(Surface):
 
     def contains(self, x: float, y: float) -> bool:
         return (x / self.a1) ** 2 + (y / self.a2) ** 2 <= 1.0
+
+    def closest(self, x: float, y: float) -> tuple[float, float]:
+        # Newton on f(sigma) = |p - x_Q(sigma)|^2 / 2 from the point's elliptic angle:
+        # f' = -(p - x_Q) . x_Q', f'' = |x_Q'|^2 - (p - x_Q) . x_Q''.
+        a1, a2 = self.a1, self.a2
+        s = math.atan2(y / a2, x / a1)
+        for _ in range(CLOSEST_MAX_ITER):
+            c, n = math.cos(s), math.sin(s)
+            dx, dy = x - a1 * c, y - a2 * n
+            f1 = dx * a1 * n - dy * a2 * c
+            speed2 = (a1 * n) ** 2 + (a2 * c) ** 2
+            f2 = speed2 + dx * a1 * c + dy * a2 * n
+            step = f1 / (f2 if f2 > 0.0 else speed2)     # Gauss-Newton where f'' <= 0
+            s -= step
+            if abs(step) < 1e-14:
+                break
+        d = math.hypot(x - a1 * math.cos(s), y - a2 * math.sin(s))
+        return (-d if self.contains(x, y) else d), s
+
+    def segment_clears(self, p, q) -> bool:
+        # in the affine image the surface is the unit circle: compare the segment's distance
+        # from the origin with 1
+        ux, uy = p[0] / self.a1, p[1] / self.a2
+        vx, vy = q[0] / self.a1 - ux, q[1] / self.a2 - uy
+        t = min(1.0, max(0.0, -(ux * vx + uy * vy) / (vx * vx + vy * vy)))
+        return math.hypot(ux + t * vx, uy + t * vy) > 1.0
 
     def tangent_sigma(self, x: float, y: float, leaving: bool) -> float:
         # The affine map (x/a1, y/a2) takes the ellipse to the unit circle, keeps

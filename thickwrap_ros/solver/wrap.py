@@ -65,7 +65,7 @@ def choose(method: str, surface: Surface) -> str:
 
 def _fixed(surface: Ellipse, profile: Profile, sigma_a, sigma_b, s_oa, eps, n=None):
     if n is None:
-        n = max(1, math.ceil((sigma_b - sigma_a) / FIXED_MAX_STEP))
+        n = max(1, math.ceil(abs(sigma_b - sigma_a) / FIXED_MAX_STEP))
     s, z, kv, status = kernel.erk_wrap(surface.a1, surface.a2, *profile.kernel_args, float(sigma_a),
                                        float(sigma_b), float(s_oa), float(eps), int(n), MIN_DENOMINATOR,
                                        _A, _B, _C)
@@ -114,9 +114,11 @@ class Wrap(NamedTuple):
 
 
 def _check_arc(sigma_a, sigma_b, max_wrap):
-    if not 0.0 <= sigma_b - sigma_a < max_wrap:
+    # A negative arc (sigma_B < sigma_A) is the analytic continuation of the wrap past
+    # lift-off; the solver uses its sign to detect that the muscle has left the surface.
+    if not abs(sigma_b - sigma_a) < max_wrap:
         raise ArithmeticError(f'wrapped arc sigma_B - sigma_A = {sigma_b - sigma_a:.6g} outside '
-                              f'[0, {max_wrap:.6g})')
+                              f'(-{max_wrap:.6g}, {max_wrap:.6g})')
 
 
 def integrate(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float,
@@ -154,7 +156,7 @@ def s_along(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float, 
         return np.full(n, float(s_oa))
     if choose(method, surface) == FAST:
         out = [float(s_oa)]
-        steps = max(1, math.ceil((sigma_b - sigma_a) / FIXED_MAX_STEP / (n - 1)))
+        steps = max(1, math.ceil(abs(sigma_b - sigma_a) / FIXED_MAX_STEP / (n - 1)))
         for k in range(n - 1):
             out.append(_fixed(surface, profile, sig[k], sig[k + 1], out[-1], eps, steps)[0])
         return np.array(out)

@@ -1,0 +1,119 @@
+"""Contact or not: the free straight muscle, the gap function, and the contact-aware solve.
+
+When the thick muscle O -> I clears the surface it is a straight strand: centerline length
+l = |I - O|, strain l/l0 - 1, direction e = (I - O)/l, cross-section along e_C_perp (e turned
+by -90 degrees, away from a surface passed counter-clockwise). Its inner boundary is
+r(s) - b(s) e_C_perp, and the gap is the smallest signed distance from that boundary to the
+surface (negative when it cuts in).
+
+The wrapped solution continues analytically past lift-off with a negative wrapped arc
+sigma_B - sigma_A. At the transition the two configurations coincide: the wrapped segment
+has zero length, O, A = B and I are collinear and the inner boundary touches the surface
+tangentially (gap = 0). So length, moment arm and length rate are continuous across it.
+
+Poses the model cannot represent raise ``OutOfRange`` with the reason.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from .drives import HumerusDrive
+from .pose import Model, Pose, SolveError
+
+#: Samples along the straight muscle before the minimum gap is refined.
+GAP_SAMPLES = 64
+#: A gap above -GAP_TOL * l0 counts as not cutting into the surface.
+GAP_TOL = 1e-9
+
+
+class OutOfRange(SolveError):
+    """The pose lies outside what the model represents (the reason is the message)."""
+
+
+def check_pose_inputs(model: Model, p: float) -> None:
+    """Raise OutOfRange for ends inside the surface."""
+    ds = model.drive.evaluate(p, 0.0)
+    if model.surface.contains(*ds.o):
+        raise OutOfRange(f'origin O {tuple(round(v, 6) for v in ds.o)} lies inside the surface')
+    if isinstance(model.drive, HumerusDrive) and model.surface.contains(*ds.i):
+        raise OutOfRange(f'insertion I {tuple(round(v, 6) for v in ds.i)} lies inside the surface')
+
+
+def _check_strain(model: Model, eps: float) -> None:
+    lo, hi = model.profile.strain_range()
+    if not lo < eps < hi:
+        raise OutOfRange(f'strain {eps:.4f} outside the profile model range ({lo}, {hi})')
+
+
+def gap(model: Model, o, i, eps: float) -> tuple[float, float, float]:
+    """(gap, s at the closest approach, sigma of the closest surface point) of the straight muscle."""
+    length = math.dist(o, i)
+    ex, ey = (i[0] - o[0]) / length, (i[1] - o[1]) / length
+    px, py = ey, -ex
+
+    def dist(s):
+        b = model.profile.at(s, eps).b
+        return model.surface.closest(o[0] + s * ex - b * px, o[1] + s * ey - b * py)
+
+    s_grid = np.linspace(0.0, length, GAP_SAMPLES)
+    d_grid = [dist(s)[0] for s in s_grid]
+    k = int(np.argmin(d_grid))
+    lo, hi = s_grid[max(k - 1, 0)], s_grid[min(k + 1, GAP_SAMPLES - 1)]
+    res = minimize_scalar(lambda s: dist(s)[0], bounds=(lo, hi), method='bounded',
+                          options={'xatol': 1e-12 * length})
+    s_min = float(res.x) if res.fun < d_grid[k] else float(s_grid[k])
+    d, sigma = dist(s_min)
+    return d, s_min, sigma
+
+
+def straight(model: Model, p: float) -> tuple[Pose, float]:
+    """The free straight configuration at driver p and its gap (humerus drive only)."""
+    drive = model.drive
+    if not isinstance(drive, HumerusDrive):
+        raise SolveError('the free straight configuration needs a humerus drive')
+    ds = drive.evaluate(p, 0.0)
+    o, i = ds.o, ds.i
+    length = math.dist(o, i)
+    eps = length / model.profile.l0 - 1.0
+    _check_strain(model, eps)
+    e = ((i[0] - o[0]) / length, (i[1] - o[1]) / length)
+    dl = e[0] * ds.di_dp[0] + e[1] * ds.di_dp[1]
+    g, s_min, sigma = gap(model, o, i, eps)
+    r_b = (o[0] + s_min * e[0], o[1] + s_min * e[1])
+    pose = Pose(p=float(p), s_oa=s_min, sigma_a=sigma, sigma_b=sigma, q=eps, s_ob=s_min,
+                strain=eps, length=length, wrap_angle=0.0,
+                dz_dp=(0.0, 0.0, 0.0, dl / model.profile.l0), dlength_dp=dl, residual=0.0,
+                iterations=0, o=tuple(o), i=tuple(i), e_cb=e, r_b=r_b, in_contact=False)
+    return pose, g
+
+
+def solve(model: Model, p: float, guess=None) -> Pose:
+    """Wrapped solve when the muscle touches the surface, the straight pose when it does not."""
+    check_pose_inputs(model, p)
+    tol = GAP_TOL * model.profile.l0
+    try:
+        pose = model.solve(p, guess=guess)
+    except SolveError as exc:
+        wrapped_error = exc
+        pose = None
+    if pose is not None and pose.sigma_b >= pose.sigma_a:
+        _check_strain(model, pose.strain)
+        return pose
+    if isinstance(model.drive, HumerusDrive):
+        free, g = straight(model, p)
+        if g >= -tol:
+            return free
+        if pose is None:
+            raise SolveError(f'muscle cuts into the surface (gap {g:.3g}) and the wrapped solve '
+                             f'failed: {wrapped_error}')
+    if pose is None:
+        raise wrapped_error
+    raise SolveError('wrapped solution has a negative arc but the straight muscle cuts in')
+
+
+def locate_transition(model: Model, p0: float, p1: float) -> float:
+    """Driver value between p0 and p1 where the straight muscle's gap crosses zero."""
+    return brentq(lambda p: straight(model, p)[1], p0, p1, xtol=1e-12)
