@@ -242,11 +242,20 @@ def test_sigterm_leaves_a_complete_recording(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     src = subprocess.Popen([os.path.join(exe, 'abduction_source'), '--ros-args', '-p', 'cycles:=0.0'],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rclpy.init()
+    rx = rclpy.create_node('sigterm_test_receiver')
+    states = []
+    rx.create_subscription(MuscleState, '/deltoid/state', states.append, 100)
     try:
-        time.sleep(6.0)
-        node.send_signal(15)
+        end = time.monotonic() + 60.0
+        while len(states) < 100 and time.monotonic() < end:
+            rclpy.spin_once(rx, timeout_sec=0.05)
+        assert len(states) >= 100, 'no states from the node'
+        node.send_signal(15)                    # SIGTERM mid-run
         _, err = node.communicate(timeout=30)
     finally:
+        rx.destroy_node()
+        rclpy.try_shutdown()
         src.send_signal(2)
         src.wait(timeout=30)
     assert node.returncode == 0, err[-2000:]
