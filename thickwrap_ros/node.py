@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import gc
 import math
-import signal
 import sys
 
 import rclpy
@@ -30,6 +29,7 @@ from std_msgs.msg import Float64
 from thickwrap_msgs.msg import MuscleContour, MuscleState
 from visualization_msgs.msg import Marker
 
+from . import ros_init
 from .config import (MUSCLE_FIELDS, ConfigError, MuscleConfig, default_config_path, load_parameters,
                      muscle_from_mapping)
 from .solver.muscle import Activation, muscle_force
@@ -324,13 +324,8 @@ class ThickWrapNode(Node):
             self.rerun = None
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    ros_init.init(args)
     node = None
     code = 0
     try:

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import csv
 import math
-import signal
 import sys
 
 import rclpy
@@ -22,6 +21,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+
+from . import ros_init
 
 
 def read_csv(path: str) -> list[tuple[float, float, float | None]]:
@@ -111,13 +112,8 @@ class AbductionSource(Node):
         self.k += 1
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    ros_init.init(args)
     node = None
     try:
         node = AbductionSource()
