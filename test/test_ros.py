@@ -131,6 +131,23 @@ def test_bad_input_gives_status_and_recovers(ros):
     assert out.status == MuscleState.OK and out.length > 0.15
 
 
+def test_runtime_parameter_changes_are_validated(ros):
+    node = ros['node']
+    res = node.set_parameters([Parameter('deltoid.nu', value=0.7)])[0]
+    assert not res.successful and 'deltoid.nu' in res.reason
+    res = node.set_parameters([Parameter('deltoid.origin', value=[0.0, 0.0])])[0]
+    assert not res.successful and 'inside' in res.reason
+    before = ros['send'](0.5, sec=400).length
+    res = node.set_parameters([Parameter('deltoid.bmax', value=0.02)])[0]
+    assert res.successful, res.reason
+    after = ros['send'](0.5, sec=401)
+    assert after.status == MuscleState.OK and after.length != pytest.approx(before, abs=1e-6)
+    thin = load_muscles()[0]
+    import dataclasses
+    ref = Tracker(dataclasses.replace(thin, bmax=0.02).model()).update(0.5)
+    assert after.length == pytest.approx(ref.pose.length, rel=1e-12)
+
+
 def test_invalid_parameter_refused_at_start():
     exe = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros', 'thickwrap_node')
     r = subprocess.run([exe, '--ros-args', '-p', 'deltoid.nu:=0.7', '-p', "rrd_path:=''"],
@@ -265,9 +282,10 @@ def test_sigterm_leaves_a_complete_recording(tmp_path):
     assert n > 50
 
 
-def test_unwritable_recording_path_warns_and_runs(tmp_path):
+@pytest.mark.parametrize('where', ['missing_dir', 'full_disk'])
+def test_unwritable_recording_path_warns_and_runs(tmp_path, where):
     exe = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros', 'thickwrap_node')
-    bad = tmp_path / 'missing_dir' / 'x.rrd'
+    bad = tmp_path / 'missing_dir' / 'x.rrd' if where == 'missing_dir' else '/dev/full'
     node = subprocess.Popen([exe, '--ros-args', '-p', f'rrd_path:={bad}'], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     time.sleep(5.0)
