@@ -79,3 +79,17 @@ def test_section_5_5_integration_agrees_with_iteration():
 
 def test_section_6_5_integration_agrees_with_iteration():
     assert v.integration_vs_iteration(v.scenario_6_5(), v.SCENARIO_6_5_EPS0) <= 1e-8
+
+
+def test_bead_methods_a_and_b_agree_as_spacing_shrinks():
+    surf = v.TABLE_3_1_SURFACE
+    diffs = []
+    for n in (16, 64, 256):
+        spacing = 29.231 * 7 / (n - 1)
+        radii = v.beads.cone_radii(v.TABLE_3_1_B0, v.TABLE_3_1_ALPHA, n, spacing)
+        sig = v.beads.chain(surf, radii, math.pi / 2, spacing)
+        a = v.beads.transmission_shift(surf, radii, math.pi / 2, spacing, d_sigma=1e-6)
+        b = v.beads.transmission_pairwise(surf, radii, sig)
+        diffs.append(abs(a - b))
+    assert diffs[0] > diffs[1] > diffs[2]
+    assert diffs[2] < 1e-6

@@ -18,7 +18,7 @@ from .solver.pose import SolveError
 from .solver.tracker import Tracker
 
 SWEEP_FIELDS = ['theta', 'length', 'moment_arm', 'line_of_action_moment_arm', 'strain',
-                'sigma_a', 'sigma_b', 's_oa', 's_ob', 'wrap_angle', 'in_contact', 'residual',
+                'sigma_a', 'sigma_b', 's_oa', 's_ob', 's_ab', 's_bi', 'wrap_angle', 'in_contact', 'residual',
                 'activation', 'force', 'passive_force', 'torque', 'status']
 
 
@@ -48,7 +48,7 @@ def sweep_records(muscle, start_deg: float, stop_deg: float, steps: int,
                 rec.update(length=p.length, moment_arm=smp.moment_arm,
                            line_of_action_moment_arm=smp.line_of_action_moment_arm,
                            strain=p.strain, sigma_a=p.sigma_a, sigma_b=p.sigma_b, s_oa=p.s_oa,
-                           s_ob=p.s_ob, wrap_angle=p.wrap_angle, in_contact=p.in_contact,
+                           s_ob=p.s_ob, s_ab=p.s_ab, s_bi=p.s_bi, wrap_angle=p.wrap_angle, in_contact=p.in_contact,
                            residual=p.residual, status='OK')
         out.append(rec)
     return out

@@ -52,7 +52,6 @@ class HumerusDrive:
     o: Vec
     j: Vec
     length_ji: float
-    driver_name = 'theta'
     unknown_name = 'strain'
 
     def insertion(self, theta: float) -> Vec:
@@ -76,7 +75,6 @@ class StrainDrive:
     i_dir: Vec = (0.0, 1.0)
     o_dir: Vec = (1.0, 0.0)
     rate_o: float = 0.0
-    driver_name = 'strain'
     unknown_name = 'slider'
 
     def __post_init__(self):
@@ -101,7 +99,6 @@ class CrankSliderDrive:
     i0: Vec
     i_dir: Vec = (1.0, 0.0)
     strain: float = 0.0
-    driver_name = 'crank'
     unknown_name = 'slider'
 
     def __post_init__(self):

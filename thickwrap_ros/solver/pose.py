@@ -12,7 +12,7 @@ implicit-function derivative of the position-level solution, not a finite differ
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -96,7 +96,6 @@ class Model:
     tol: float = NEWTON_TOL
     max_iter: int = NEWTON_MAX_ITER
     integrator: str = wrap.AUTO       # inner integration: 'auto', 'fast' or 'reference'
-    _cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     # ------------------------------------------------------------------ Newton
     def newton(self, z0, p: float, profile: Profile | None = None, max_iter: int | None = None):
