@@ -3,6 +3,7 @@
 sweep     solve the configured muscle over a range of humerus angles (JSON or CSV)
 validate  the thesis' published numbers and closed forms next to ours
 bench     speed figures: tracker, cold solve, bead chain, node end to end at 1 kHz
+chapter4  bead chain vs continuous on the slider-crank of Chapter 4 (--plot PNG)
 """
 from __future__ import annotations
 
@@ -114,6 +115,9 @@ def main(argv=None) -> int:
     bp.add_argument('--smoke', action='store_true', help='a short run that only checks the benchmark runs')
     bp.add_argument('--node-seconds', type=float, default=60.0, help='length of the 1 kHz node run [s]')
     bp.set_defaults(func=lambda a: __import__('thickwrap_ros.bench', fromlist=['main']).main(a))
+    cp = sub.add_parser('chapter4', help='bead chain vs continuous, convergence and figure')
+    cp.add_argument('--plot', default=None, help='write the pulsating figure (PNG) here')
+    cp.set_defaults(func=lambda a: __import__('thickwrap_ros.chapter4', fromlist=['main']).main(a))
     args = ap.parse_args(argv)
     try:
         return args.func(args)
