@@ -294,3 +294,17 @@ def test_unwritable_recording_path_warns_and_runs(tmp_path, where):
     out, err = node.communicate(timeout=30)
     assert alive and node.returncode == 0
     assert 'cannot write Rerun recording' in out + err and 'logging disabled' in out + err
+
+
+def test_diagnostics_report_counts(ros):
+    from diagnostic_msgs.msg import DiagnosticArray
+    diags = []
+    ros['peer'].create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
+    ros['send'](0.4, sec=500)
+    ros['send'](math.nan, sec=501)
+    assert ros['spin_until'](lambda: any(
+        dict((kv.key, kv.value) for kv in d.status[0].values).get('failures') == '1' for d in diags), 5.0)
+    st = diags[-1].status[0]
+    values = {kv.key: kv.value for kv in st.values}
+    assert st.name == 'thickwrap/deltoid' and int(values['solves']) >= 1
+    assert {'warm_solves', 'cold_solves', 'warm_failures'} <= set(values)
