@@ -108,3 +108,19 @@ def test_public_api_never_raises_and_meets_its_residual(a1, ratio, bmax, b0, l0,
                                                   res.sample.line_of_action_moment_arm, p.strain))
         else:
             assert res.message and res.sample is None
+
+
+def test_contour_of_a_free_muscle_is_straight_and_clears_the_bone():
+    m = lifting_model()
+    pose = contact.solve(m, math.radians(95))
+    assert not pose.in_contact
+    c = m.contour(pose)
+    centre = c[0]
+    assert np.allclose(centre[0], pose.o) and np.allclose(centre[-1], pose.i, atol=1e-12)
+    e = (centre[-1] - centre[0]) / np.linalg.norm(centre[-1] - centre[0])
+    rel = centre - centre[0]
+    d = rel[:, 0] * e[1] - rel[:, 1] * e[0]
+    assert np.max(np.abs(d)) < 1e-12
+    gaps = [m.surface.closest(*p)[0] for p in c[2]]
+    assert min(gaps) >= -1e-12
+    assert c.shape[1] == m.contour(m.solve(0.5)).shape[1]

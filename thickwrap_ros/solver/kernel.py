@@ -194,6 +194,16 @@ def solve_small(A, B):
 
 
 @jit
+def _section(fr, ca, sa, dx, dy):
+    """e_C, e_C_perp at a frame for half-angle (cos, sin), and the projections of (dx, dy)."""
+    ecx = ca * fr[2] + sa * fr[4]
+    ecy = ca * fr[3] + sa * fr[5]
+    epx = ca * fr[4] - sa * fr[2]
+    epy = ca * fr[5] - sa * fr[3]
+    return ecx, ecy, epx, epy, dx * ecx + dy * ecy, dx * epx + dy * epy
+
+
+@jit
 def constraint_system(fa, pa, fb, pb, s_oa, s_ob, eps, l0, o, i, sob, drive):
     """g, G_z and G_p of Eq. (6.33)-(6.36); see ``constraints.py`` for the derivation.
 
@@ -211,14 +221,7 @@ def constraint_system(fa, pa, fb, pb, s_oa, s_ob, eps, l0, o, i, sob, drive):
     # ---- end A: frame (x, y, tx, ty, nx, ny, speed, rho, drho, dphi); point (b, tan, cos, sin,
     # a_s, a_ss, b_e, a_e, a_se)
     ca, sa = pa[2], pa[3]
-    ecx = ca * fa[2] + sa * fa[4]
-    ecy = ca * fa[3] + sa * fa[5]
-    epx = ca * fa[4] - sa * fa[2]
-    epy = ca * fa[5] - sa * fa[3]
-    dx = fa[0] - o[0]
-    dy = fa[1] - o[1]
-    d_c = dx * ecx + dy * ecy
-    d_p = dx * epx + dy * epy
+    ecx, ecy, epx, epy, d_c, d_p = _section(fa, ca, sa, fa[0] - o[0], fa[1] - o[1])
     g[0] = s_oa - d_c
     g[1] = pa[0] + d_p
     g1a_e = -pa[7] * d_p
@@ -234,14 +237,7 @@ def constraint_system(fa, pa, fb, pb, s_oa, s_ob, eps, l0, o, i, sob, drive):
 
     # ---- end B
     cb, sb = pb[2], pb[3]
-    ecx = cb * fb[2] + sb * fb[4]
-    ecy = cb * fb[3] + sb * fb[5]
-    epx = cb * fb[4] - sb * fb[2]
-    epy = cb * fb[5] - sb * fb[3]
-    dx = i[0] - fb[0]
-    dy = i[1] - fb[1]
-    d_c = dx * ecx + dy * ecy
-    d_p = dx * epx + dy * epy
+    ecx, ecy, epx, epy, d_c, d_p = _section(fb, cb, sb, i[0] - fb[0], i[1] - fb[1])
     g1b_sob = 1.0 + pb[4] * d_p
     g2b_sob = -pb[1] - pb[4] * d_c
     g1b_e = pb[7] * d_p - l0 + g1b_sob * sob_e

@@ -228,15 +228,12 @@ class Model:
         """
         eps = pose.strain
         prof = self.profile
-        s_vals = wrap.s_along(self.surface, prof, pose.sigma_a, pose.sigma_b, pose.s_oa, eps, n_wrap,
-                              self.integrator)
-        mid = wrap.centerline_points(self.surface, prof, pose.sigma_a, pose.sigma_b, s_vals, eps)
 
-        def free(start, direction, s0, s1):
+        def free(start, direction, s0, s1, n):
             ex, ey = direction
             nx, ny = ey, -ex          # e_C_perp = e_C turned by -90 degrees
-            out = np.empty((3, n_free, 2))
-            for k, s in enumerate(np.linspace(s0, s1, n_free)):
+            out = np.empty((3, n, 2))
+            for k, s in enumerate(np.linspace(s0, s1, n)):
                 b = prof.at(float(s), eps).b
                 t = s - s0
                 cx, cy = start[0] + t * ex, start[1] + t * ey
@@ -245,9 +242,14 @@ class Model:
                 out[2, k] = (cx - b * nx, cy - b * ny)
             return out
 
+        if not pose.in_contact:                         # free straight muscle (contact.py)
+            return free(pose.o, pose.e_cb, 0.0, pose.length, n_wrap + 2 * n_free - 2)
+        s_vals = wrap.s_along(self.surface, prof, pose.sigma_a, pose.sigma_b, pose.s_oa, eps, n_wrap,
+                              self.integrator)
+        mid = wrap.centerline_points(self.surface, prof, pose.sigma_a, pose.sigma_b, s_vals, eps)
         fa = self.surface.frame(pose.sigma_a)
         pa = prof.at(pose.s_oa, eps)
         e_ca = (pa.cos_a * fa.tx + pa.sin_a * fa.nx, pa.cos_a * fa.ty + pa.sin_a * fa.ny)
-        head = free(pose.o, e_ca, 0.0, pose.s_oa)
-        tail = free(pose.r_b, pose.e_cb, pose.s_ob, pose.length)
+        head = free(pose.o, e_ca, 0.0, pose.s_oa, n_free)
+        tail = free(pose.r_b, pose.e_cb, pose.s_ob, pose.length, n_free)
         return np.concatenate([head[:, :-1], mid, tail[:, 1:]], axis=1)
