@@ -2,12 +2,8 @@
 # The main job: set up (if needed), then run thickwrap_node beside abduction_source for a
 # few abduction cycles with the default config, and leave a Rerun recording.
 set -euo pipefail
-cd "$(dirname "$0")/.."
-bash scripts/setup.sh
-set +u
 # shellcheck disable=SC1091
-source scripts/env.sh
-set -u
+source "$(dirname "$0")/prepare.sh"
 mkdir -p out
 RRD="$PWD/out/deltoid_demo.rrd"
 CYCLES=${CYCLES:-3}

@@ -1,12 +1,8 @@
 #!/usr/bin/env bash
 # The test command: set up (if needed), then run the whole test suite.
 set -euo pipefail
-cd "$(dirname "$0")/.."
-bash scripts/setup.sh
-set +u
 # shellcheck disable=SC1091
-source scripts/env.sh
-set -u
+source "$(dirname "$0")/prepare.sh"
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-71}
 set +e
 python -m pytest -q test "$@"

@@ -27,6 +27,7 @@ import numpy as np
 
 from .config import load_muscles
 from .solver import beads, wrap
+from .solver.profile import cone
 from .solver.tracker import Tracker
 from .validation import TABLE_3_1_ALPHA, TABLE_3_1_B0, TABLE_3_1_SURFACE
 
@@ -75,9 +76,7 @@ def bench_cold(poses: int) -> dict:
 def bench_beads(sizes) -> dict:
     """Bead B chain time and error against the continuous transmission (Table 3.1 setting)."""
     surf = TABLE_3_1_SURFACE
-    prof_args = (TABLE_3_1_B0, math.tan(TABLE_3_1_ALPHA))
-    from .solver.profile import cone
-    prof = cone(*prof_args, 1.0e4)
+    prof = cone(TABLE_3_1_B0, math.tan(TABLE_3_1_ALPHA), 1.0e4)
     out = []
     for n in sizes:
         spacing = 29.231 * 7 / (n - 1)                      # the arc of Table 3.1

@@ -67,7 +67,8 @@ class Muscle:
         self.contour_pub = node.create_publisher(MuscleContour, f'{cfg.name}/contour', 10)
         self.marker_pub = node.create_publisher(Marker, f'{cfg.name}/marker', 10)
         self.activation = 0.0
-        self.activation_state = Activation(cfg.hill())
+        self.hill = cfg.hill()
+        self.activation_state = Activation(self.hill)
         self.activation_warned = False
         self.latest = None            # (stamp msg, Sample) of the last good solve
         self.latest_published = None
@@ -175,7 +176,8 @@ class ThickWrapNode(Node):
                 return SetParametersResult(successful=False, reason=str(exc))
             mu.cfg = cfg
             mu.tracker = mu.new_tracker(cfg)
-            mu.activation_state = Activation(cfg.hill(), mu.activation_state.a)
+            mu.hill = cfg.hill()
+            mu.activation_state = Activation(mu.hill, mu.activation_state.a)
         if 'joint_name' in [p.name for p in params]:
             self.joint_name = next(p.value for p in params if p.name == 'joint_name')
         return SetParametersResult(successful=True)
@@ -246,7 +248,7 @@ class ThickWrapNode(Node):
             return fail(code.get(res.status, MuscleState.SOLVER_FAILED), res.message)
         smp = res.sample
         p = smp.pose
-        hill = muscle_force(act, p.length, smp.length_rate, mu.cfg.hill())
+        hill = muscle_force(act, p.length, smp.length_rate, mu.hill)
         torque = hill.force * smp.moment_arm
         values = (p.length, smp.length_rate, smp.moment_arm, smp.line_of_action_moment_arm,
                   p.strain, p.wrap_angle, hill.force, hill.passive_force, torque,
