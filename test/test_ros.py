@@ -25,6 +25,7 @@ def ros():
     rclpy.init()
     node = ThickWrapNode(parameter_overrides=[Parameter('rrd_path', value=''),
                                               Parameter('contour_rate_hz', value=50.0)])
+    node.reader.start()
     peer = rclpy.create_node('thickwrap_test_peer')
     ex = SingleThreadedExecutor()
     ex.add_node(node)
@@ -58,6 +59,7 @@ def ros():
 
     yield dict(node=node, peer=peer, send=send, act=act, got=got, spin_until=spin_until)
     ex.shutdown()
+    node.reader.stop()
     node.close()
     node.destroy_node()
     peer.destroy_node()

@@ -20,12 +20,12 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 
 import numpy as np
 
 from .config import load_muscles
+from .sample_reader import SampleReader
 from .solver import beads, wrap
 from .solver.profile import cone
 from .solver.tracker import Tracker
@@ -140,22 +140,60 @@ def _proc_stats(pid: int) -> tuple[float, float]:
     return rss, cpu
 
 
-def bench_node(seconds: float, rate: float = 1000.0, baseline: bool = False) -> dict:
-    """Publisher process -> thickwrap_node -> receiver here; with ``baseline`` the receiver
-    listens to the publisher directly (no node), which shows what DDS and rclpy cost alone."""
+RELAY = r'''
+import rclpy
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from thickwrap_msgs.msg import MuscleState
+from thickwrap_ros import ros_init
+from thickwrap_ros.sample_reader import SampleReader
+ros_init.init()
+node = rclpy.create_node('bench_relay')
+pub = node.create_publisher(MuscleState, '/deltoid/state', 100)
+def relay(msg):
+    out = MuscleState()
+    out.header.stamp = msg.header.stamp
+    out.length = msg.position[0]
+    out.status = MuscleState.OK
+    pub.publish(out)
+reader = SampleReader(node, JointState, '/joint_states', relay,
+                      QoSProfile(depth=200, reliability=qos_profile_sensor_data.reliability))
+reader.start()
+try:
+    rclpy.spin(node)
+except KeyboardInterrupt:
+    pass
+reader.stop()
+'''
+
+#: What sits between the publisher process and the receiver in :func:`bench_node`.
+PIPELINES = ('node', 'relay', 'direct')
+
+
+def bench_node(seconds: float, rate: float = 1000.0, pipeline: str = 'node', rerun: bool = True,
+               params: tuple = ()) -> dict:
+    """Publisher process -> ``pipeline`` -> receiver in this process.
+
+    ``node`` is thickwrap_node with ``params`` (``name:=value``) and Rerun on or off;
+    ``relay`` is a bare rclpy process that republishes each JointState as a MuscleState
+    with no solve, which shows what one Python hop costs on this machine; ``direct`` has
+    the receiver listen to the publisher, which shows what DDS costs alone.
+    """
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import qos_profile_sensor_data
+    from rclpy.qos import QoSProfile, qos_profile_sensor_data
     from sensor_msgs.msg import JointState
     from thickwrap_msgs.msg import MuscleState
 
-    exe = node_executable()
     tmp = tempfile.mkdtemp(prefix='thickwrap_bench_')
     rrd = os.path.join(tmp, 'bench.rrd')
-    # the baseline runs a process that only sleeps in place of the node, to keep the RSS code path
-    cmd = [sys.executable, '-c', 'import time; time.sleep(3600)'] if baseline else \
-        [exe, '--ros-args', '-p', f'rrd_path:={rrd}']
-    node = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if pipeline == 'node':
+        cmd = [node_executable(), '--ros-args', '-p', f'rrd_path:={rrd}' if rerun else "rrd_path:=''"] + \
+            [arg for p in params for arg in ('-p', p)]
+    elif pipeline == 'relay':
+        cmd = [sys.executable, '-c', RELAY]
+    else:   # a process that only sleeps, to keep the RSS and CPU code path
+        cmd = [sys.executable, '-c', 'import time; time.sleep(3600)']
+    middle = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     rclpy.init()
     rx = rclpy.create_node('bench_receiver')
     lat, stamps, ok = [], [], [0]
@@ -165,23 +203,21 @@ def bench_node(seconds: float, rate: float = 1000.0, baseline: bool = False) -> 
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         lat.append((now - stamp) * 1e-9)
         stamps.append(stamp * 1e-9)
-        ok[0] += baseline or msg.status == MuscleState.OK
+        ok[0] += pipeline == 'direct' or msg.status == MuscleState.OK
 
-    if baseline:
-        rx.create_subscription(JointState, '/joint_states', on_state, qos_profile_sensor_data)
+    # the receiver reads on its own thread like the node does, so that executor overhead
+    # here does not compete with the pipeline for the two cores
+    if pipeline == 'direct':
+        qos = QoSProfile(depth=1000, reliability=qos_profile_sensor_data.reliability)
+        reader = SampleReader(rx, JointState, '/joint_states', on_state, qos)
     else:
-        rx.create_subscription(MuscleState, '/deltoid/state', on_state, 1000)
-    ex = SingleThreadedExecutor()
-    ex.add_node(rx)
-    # spin() in a thread: repeated spin_once() rebuilds the wait set each call and cannot
-    # keep up with 1 kHz by itself
-    spinner = threading.Thread(target=ex.spin, daemon=True)
-    spinner.start()
+        reader = SampleReader(rx, MuscleState, '/deltoid/state', on_state, 1000)
+    reader.start()
     try:
         end = time.monotonic() + 60.0
-        while not baseline and rx.count_publishers('/deltoid/state') < 1 and time.monotonic() < end:
+        while pipeline != 'direct' and rx.count_publishers('/deltoid/state') < 1 and time.monotonic() < end:
             time.sleep(0.05)
-        rss0, cpu0 = _proc_stats(node.pid)
+        rss0, cpu0 = _proc_stats(middle.pid)
         pub = subprocess.Popen([sys.executable, '-c', PUBLISHER, str(rate), str(seconds)],
                                stdout=subprocess.PIPE, text=True)
         t_start = time.monotonic()
@@ -189,18 +225,18 @@ def bench_node(seconds: float, rate: float = 1000.0, baseline: bool = False) -> 
         while pub.poll() is None:
             time.sleep(0.05)
             if time.monotonic() - t_start > 1.0 + len(rss_samples):
-                rss_samples.append(_proc_stats(node.pid)[0])
+                rss_samples.append(_proc_stats(middle.pid)[0])
         t_run = time.monotonic() - t_start
-        rss1, cpu1 = _proc_stats(node.pid)
+        rss1, cpu1 = _proc_stats(middle.pid)
         time.sleep(2.0)
         sent = int(pub.stdout.read().strip() or 0)
     finally:
-        ex.shutdown(timeout_sec=1.0)
-        node.send_signal(2)
+        reader.stop()
+        middle.send_signal(2)
         try:
-            node.wait(timeout=30)
+            middle.wait(timeout=30)
         except subprocess.TimeoutExpired:
-            node.kill()
+            middle.kill()
         rx.destroy_node()
         rclpy.try_shutdown()
     lat_ms = 1e3 * np.array(lat) if lat else np.array([math.nan])
@@ -208,10 +244,11 @@ def bench_node(seconds: float, rate: float = 1000.0, baseline: bool = False) -> 
     worst = sorted(zip(lat_ms, np.array(stamps) - (stamps[0] if stamps else 0.0)), reverse=True)[:8]
     return dict(sent=sent, answered=len(lat), answered_fraction=len(lat) / max(sent, 1), ok=ok[0],
                 latency_p50_ms=float(np.median(lat_ms)), latency_p99_ms=float(np.percentile(lat_ms, 99)),
+                over_5ms_fraction=float(np.mean(lat_ms > 5.0)),
                 rss_start_mib=rss0, rss_end_mib=rss1,
                 rss_growth_second_half_mib=(rss_samples[-1] - rss_samples[half]) if rss_samples else 0.0,
                 cpu_fraction=(cpu1 - cpu0) / t_run, rrd_bytes=os.path.getsize(rrd) if os.path.exists(rrd) else 0,
-                node_exit=node.returncode,
+                exit_code=middle.returncode,
                 worst_latencies_ms_at_s=[(round(float(a), 2), round(float(t), 3)) for a, t in worst])
 
 
@@ -225,7 +262,7 @@ def run(smoke: bool, node_seconds: float) -> dict:
                cold_over_update=cold['cold_ms'] / per_update_ms,
                beads=bench_beads([8, 32] if smoke else [8, 32, 128, 256, 1024]))
     out['node'] = bench_node(1.0 if smoke else node_seconds)
-    out['dds_baseline'] = bench_node(1.0 if smoke else node_seconds, baseline=True)
+    out['dds_baseline'] = bench_node(1.0 if smoke else node_seconds, pipeline='direct')
     return out
 
 
@@ -248,7 +285,7 @@ def print_table(r: dict) -> None:
     print(f'  latency p50 {n["latency_p50_ms"]:.2f} ms, p99 {n["latency_p99_ms"]:.2f} ms')
     print(f'  RSS {n["rss_start_mib"]:.1f} -> {n["rss_end_mib"]:.1f} MiB (second-half growth '
           f'{n["rss_growth_second_half_mib"]:.2f} MiB), CPU {100 * n["cpu_fraction"]:.0f} % of a core, '
-          f'.rrd {n["rrd_bytes"] / 1e6:.1f} MB, node exit {n["node_exit"]}')
+          f'.rrd {n["rrd_bytes"] / 1e6:.1f} MB, node exit {n["exit_code"]}')
     print(f'  worst latencies [ms @ s]: {n["worst_latencies_ms_at_s"][:4]}')
     d = r['dds_baseline']
     print('Baseline: publisher process -> receiver directly (no node), same machine and rate')

@@ -3,8 +3,8 @@
 The node only subscribes, calls the pure solver (``thickwrap_ros.solver``), publishes and
 logs. Per muscle ``<m>`` from the ``muscles`` parameter:
 
-- subscribes ``/joint_states`` (sensor_msgs/JointState, sensor-data QoS) and
-  ``/<m>/activation`` (std_msgs/Float64, 0..1);
+- subscribes ``/joint_states`` (sensor_msgs/JointState, sensor-data QoS), served on its own
+  thread by a :class:`SampleReader`, and ``/<m>/activation`` (std_msgs/Float64, 0..1);
 - publishes ``/<m>/state`` (thickwrap_msgs/MuscleState) for every JointState sample,
   ``/<m>/contour`` (thickwrap_msgs/MuscleContour) and ``/<m>/marker``
   (visualization_msgs/Marker, LINE_STRIP) at ``contour_rate_hz``, and
@@ -15,6 +15,7 @@ from __future__ import annotations
 import gc
 import math
 import sys
+import threading
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -30,6 +31,7 @@ from thickwrap_msgs.msg import MuscleContour, MuscleState
 from visualization_msgs.msg import Marker
 
 from . import ros_init
+from .sample_reader import SampleReader
 from .config import (MUSCLE_FIELDS, ConfigError, MuscleConfig, default_config_path, load_parameters,
                      muscle_from_mapping)
 from .solver.muscle import Activation, muscle_force
@@ -70,7 +72,7 @@ class Muscle:
         self.hill = cfg.hill()
         self.activation_state = Activation(self.hill)
         self.activation_warned = False
-        self.latest = None            # (stamp msg, Sample) of the last good solve
+        self.latest = None            # (stamp msg, Sample, Model) of the last good solve
         self.latest_published = None
         self.last_t = None
         self.last_theta = None
@@ -124,6 +126,9 @@ class ThickWrapNode(Node):
             raise ConfigError(f'contour_rate_hz must lie in {list(CONTOUR_RATE_RANGE)}, got {rate}')
         self.joint_name = self.get_parameter('joint_name').value
         self.frame_id = self.get_parameter('frame_id').value
+        # held while a sample is solved and while parameters replace a muscle's tracker: the
+        # JointState reader thread and the executor thread both touch the muscles
+        self._lock = threading.Lock()
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.rerun = None
@@ -145,7 +150,7 @@ class ThickWrapNode(Node):
         qos = QoSProfile(depth=JOINT_STATE_DEPTH, reliability=qos_profile_sensor_data.reliability,
                          durability=qos_profile_sensor_data.durability,
                          history=qos_profile_sensor_data.history)
-        self.create_subscription(JointState, '/joint_states', self._on_joint_state, qos)
+        self.reader = SampleReader(self, JointState, '/joint_states', self._on_joint_state, qos)
         for m, mu in self.muscles.items():
             self.create_subscription(Float64, f'{m}/activation',
                                      lambda msg, mu=mu: self._on_activation(mu, msg), 10)
@@ -156,6 +161,10 @@ class ThickWrapNode(Node):
 
     # ------------------------------------------------------------ parameters
     def _on_set_parameters(self, params) -> SetParametersResult:
+        with self._lock:
+            return self._set_parameters(params)
+
+    def _set_parameters(self, params) -> SetParametersResult:
         updates: dict[str, dict] = {}
         for p in params:
             if p.name == 'contour_rate_hz':
@@ -198,7 +207,8 @@ class ThickWrapNode(Node):
     def _on_joint_state(self, msg: JointState) -> None:
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         for mu in self.muscles.values():
-            out = self._solve(mu, msg, t)
+            with self._lock:
+                out = self._solve(mu, msg, t)
             mu.state_pub.publish(out)
 
     def _solve(self, mu: Muscle, msg: JointState, t: float) -> MuscleState:
@@ -263,7 +273,7 @@ class ThickWrapNode(Node):
         out.status = MuscleState.OK
         mu.solves += 1
         mu.last_status = 'OK'
-        mu.latest = (msg.header.stamp, smp)
+        mu.latest = (msg.header.stamp, smp, mu.tracker.model)
         if self.rerun is not None:
             self.rerun.scalars(mu.cfg.name, t, (p.length, smp.length_rate, smp.moment_arm,
                                                  smp.line_of_action_moment_arm, p.strain, mu.activation,
@@ -275,9 +285,9 @@ class ThickWrapNode(Node):
             if mu.latest is None or mu.latest is mu.latest_published:
                 continue
             mu.latest_published = mu.latest
-            stamp, smp = mu.latest
+            stamp, smp, model = mu.latest
             try:
-                c = mu.tracker.model.contour(smp.pose)
+                c = model.contour(smp.pose)
             except (SolveError, ArithmeticError, ValueError) as exc:
                 self.get_logger().warn(f'{mu.cfg.name}: contour failed: {exc}', throttle_duration_sec=5.0)
                 continue
@@ -335,6 +345,7 @@ def main(args=None) -> int:
         # Everything allocated at start-up (numba, rclpy, rerun) is long-lived: keep it out of
         # the collector's full passes, which otherwise stall a 1 kHz stream for tens of ms.
         gc.freeze()
+        node.reader.start()
         rclpy.spin(node)
     except ConfigError as exc:
         print(f'thickwrap_node: invalid parameter: {exc}', file=sys.stderr)
@@ -343,6 +354,7 @@ def main(args=None) -> int:
         pass
     finally:
         if node is not None:
+            node.reader.stop()
             node.close()
             node.destroy_node()
         rclpy.try_shutdown()
