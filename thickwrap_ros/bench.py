@@ -130,6 +130,15 @@ rclpy.try_shutdown()
 '''
 
 
+def _children(pid: int) -> list[int]:
+    """Child process ids of pid (the node's Rerun writer)."""
+    try:
+        with open(f'/proc/{pid}/task/{pid}/children', encoding='ascii') as fh:
+            return [int(c) for c in fh.read().split()]
+    except OSError:
+        return []
+
+
 def _proc_stats(pid: int) -> tuple[float, float]:
     """(RSS in MiB, user+system CPU seconds) of a process."""
     with open(f'/proc/{pid}/status', encoding='ascii') as fh:
@@ -228,6 +237,7 @@ def bench_node(seconds: float, rate: float = 1000.0, pipeline: str = 'node', rer
                 rss_samples.append(_proc_stats(middle.pid)[0])
         t_run = time.monotonic() - t_start
         rss1, cpu1 = _proc_stats(middle.pid)
+        kids = [_proc_stats(c) for c in _children(middle.pid)]
         time.sleep(2.0)
         sent = int(pub.stdout.read().strip() or 0)
     finally:
@@ -247,7 +257,8 @@ def bench_node(seconds: float, rate: float = 1000.0, pipeline: str = 'node', rer
                 over_5ms_fraction=float(np.mean(lat_ms > 5.0)),
                 rss_start_mib=rss0, rss_end_mib=rss1,
                 rss_growth_second_half_mib=(rss_samples[-1] - rss_samples[half]) if rss_samples else 0.0,
-                cpu_fraction=(cpu1 - cpu0) / t_run, rrd_bytes=os.path.getsize(rrd) if os.path.exists(rrd) else 0,
+                cpu_fraction=(cpu1 - cpu0) / t_run,
+                writer_rss_mib=sum(k[0] for k in kids), writer_cpu_s=sum(k[1] for k in kids), rrd_bytes=os.path.getsize(rrd) if os.path.exists(rrd) else 0,
                 exit_code=middle.returncode,
                 worst_latencies_ms_at_s=[(round(float(a), 2), round(float(t), 3)) for a, t in worst])
 

@@ -139,7 +139,7 @@ class ThickWrapNode(Node):
                 first = next(iter(self.muscles.values())).cfg
                 self.rerun = RerunLogger(path, first.model().surface,
                                          {m: mu.cfg.origin for m, mu in self.muscles.items()},
-                                         {'J': first.joint_centre})
+                                         {'J': first.joint_centre}, on_error=self.get_logger().error)
                 self.get_logger().info(f'recording Rerun to {path}')
             except Exception as exc:  # noqa: BLE001 - disk, permissions, rerun errors
                 self.get_logger().error(f'cannot write Rerun recording {path!r}: {exc}; logging disabled')

@@ -1,4 +1,4 @@
-"""Rerun review recording (.rrd), written by a worker thread off the solve path.
+"""Rerun review recording (.rrd), written by a separate process off the solve path.
 
 Entities:
 - ``shoulder/surface``, ``shoulder/origin``, ``shoulder/joint`` (static);
@@ -9,108 +9,98 @@ Entities:
   (every sample).
 
 All series sit on the timeline ``stamp`` taken from the input JointState stamps.
-Scalars are queued and sent in batches with ``send_columns``; one ``log`` per sample
-would cost tens of microseconds on the caller's thread.
+
+The node's threads only append to a deque. A flusher thread batches the scalars every
+``flush_period`` and pipes them, with the contours, to :mod:`thickwrap_ros.rerun_writer`,
+which does the Rerun work in a process of its own (see there for why).
 """
 from __future__ import annotations
 
-import queue
+import collections
+import pickle
+import subprocess
+import sys
 import threading
 
 import numpy as np
 
-SERIES = ('length', 'length_rate', 'moment_arm', 'line_of_action_moment_arm', 'strain', 'activation',
-          'activation_state', 'force', 'torque')
-TIMELINE = 'stamp'
-#: Scalars are sent when this many samples are queued, or at ``flush_period`` seconds.
-BATCH = 200
+from .rerun_writer import SERIES, TIMELINE  # noqa: F401 - re-exported for readers of the .rrd
 
 
 class RerunLogger:
-    """Queue-fed writer of one .rrd file. ``close()`` flushes and writes the footer."""
+    """Client of one writer process. ``close()`` flushes, and returns once the file is complete.
 
-    def __init__(self, path: str, surface, origins: dict, joints: dict, flush_period: float = 0.2):
-        import rerun as rr
-        import rerun.blueprint as rrb
+    Raises ``OSError`` when the writer cannot open ``path``.
+    """
 
-        self._rr = rr
+    def __init__(self, path: str, surface, origins: dict, joints: dict, flush_period: float = 0.1,
+                 on_error=None):
         self.path = path
-        self.rec = rr.RecordingStream('thickwrap')
-        muscles = list(origins)
-        blueprint = rrb.Blueprint(rrb.Horizontal(
-            rrb.Spatial2DView(origin='shoulder', name='shoulder plane'),
-            rrb.Vertical(*[rrb.TimeSeriesView(origin=f'series/{m}', name=f'{m} series') for m in muscles]),
-        ))
-        self.rec.save(path, default_blueprint=blueprint)   # raises on an unwritable path
+        self._on_error = on_error or (lambda text: print(text, file=sys.stderr))
+        self._broken = False
+        self._proc = subprocess.Popen([sys.executable, '-m', 'thickwrap_ros.rerun_writer'],
+                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE)
         t = np.linspace(0.0, 2.0 * np.pi, 181)
         outline = np.stack([surface.a1 * np.cos(t), surface.a2 * np.sin(t)], axis=1)
-        self.rec.log('shoulder/surface', rr.LineStrips2D([outline], colors=[(200, 200, 200)]), static=True)
-        self.rec.log('shoulder/origin', rr.Points2D(list(origins.values()), radii=0.002,
-                                                    labels=[f'O {m}' for m in muscles]), static=True)
-        self.rec.log('shoulder/joint', rr.Points2D(list(joints.values()), radii=0.002, labels=['J']),
-                     static=True)
-        self._q: queue.Queue = queue.Queue()
-        self._flush_period = flush_period
-        self._buf: dict[str, list] = {m: [] for m in muscles}
-        self.rows_sent = 0
-        self._thread = threading.Thread(target=self._run, name='rerun-writer', daemon=True)
+        self._send(dict(path=path, outline=outline, origins=dict(origins), joints=dict(joints)))
+        answer = self._proc.stdout.readline().decode(errors='replace').strip()
+        if answer != 'ok':
+            self._proc.stdin.close()
+            self._proc.wait(timeout=30)
+            raise OSError(answer.removeprefix('error ') or f'Rerun writer exited with {self._proc.returncode}')
+        self._pending: collections.deque = collections.deque()
+        self._muscles = list(origins)
+        self._period = flush_period
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name='rerun-flusher', daemon=True)
         self._thread.start()
 
-    # -- called from the node's callbacks (cheap: one queue put)
+    # -- called from the node's threads (one deque append)
     def scalars(self, muscle: str, stamp: float, values: tuple) -> None:
-        self._q.put(('s', muscle, stamp, values))
+        self._pending.append(('s', muscle, (stamp,) + tuple(values)))
 
     def contour(self, muscle: str, stamp: float, contour: np.ndarray, joint, insertion) -> None:
-        self._q.put(('c', muscle, stamp, (contour, joint, insertion)))
+        self._pending.append(('c', muscle, stamp, np.asarray(contour), tuple(joint), tuple(insertion)))
 
     def close(self) -> None:
-        self._q.put(None)
+        self._stop.set()
         self._thread.join(timeout=10.0)
-        self.rec.flush()
-        self.rec.disconnect()
+        self._flush()
+        try:
+            self._proc.stdin.close()
+        except OSError:
+            pass
+        try:
+            self._proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
 
-    # -- worker
+    # -- flusher
     def _run(self) -> None:
-        while True:
-            try:
-                item = self._q.get(timeout=self._flush_period)
-            except queue.Empty:
-                self._send_all()
-                continue
-            if item is None:
-                self._send_all()
-                return
-            kind, muscle, stamp, data = item
-            if kind == 's':
-                buf = self._buf[muscle]
-                buf.append((stamp,) + tuple(data))
-                if len(buf) >= BATCH:
-                    self._send(muscle)
+        while not self._stop.wait(self._period):
+            self._flush()
+
+    def _flush(self) -> None:
+        rows = {m: [] for m in self._muscles}
+        contours = []
+        while self._pending:
+            item = self._pending.popleft()
+            if item[0] == 's':
+                rows[item[1]].append(item[2])
             else:
-                self._log_contour(muscle, stamp, *data)
+                contours.append(item)
+        for m, r in rows.items():
+            if r:
+                self._send(('s', m, np.array(r, dtype=float)))
+        for c in contours:
+            self._send(c)
 
-    def _send_all(self) -> None:
-        for m in self._buf:
-            self._send(m)
-
-    def _send(self, muscle: str) -> None:
-        buf = self._buf[muscle]
-        if not buf:
+    def _send(self, record) -> None:
+        if self._broken:
             return
-        rr = self._rr
-        arr = np.array(buf, dtype=float)
-        self._buf[muscle] = []
-        times = rr.TimeColumn(TIMELINE, timestamp=arr[:, 0])
-        for k, name in enumerate(SERIES, start=1):
-            self.rec.send_columns(f'series/{muscle}/{name}', indexes=[times],
-                                  columns=rr.Scalars.columns(scalars=arr[:, k]))
-        self.rows_sent += len(arr)
-
-    def _log_contour(self, muscle, stamp, contour, joint, insertion) -> None:
-        rr = self._rr
-        self.rec.set_time(TIMELINE, timestamp=stamp)
-        base = f'shoulder/{muscle}'
-        self.rec.log(f'{base}/humerus', rr.LineStrips2D([[joint, insertion]], colors=[(120, 120, 255)]))
-        self.rec.log(f'{base}/centerline', rr.LineStrips2D([contour[0]], colors=[(220, 60, 60)]))
-        self.rec.log(f'{base}/outer_boundary', rr.LineStrips2D([contour[1]], colors=[(240, 150, 60)]))
-        self.rec.log(f'{base}/inner_boundary', rr.LineStrips2D([contour[2]], colors=[(240, 150, 60)]))
+        try:
+            pickle.dump(record, self._proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            self._proc.stdin.flush()
+        except (BrokenPipeError, OSError, ValueError) as exc:
+            self._broken = True
+            self._on_error(f'Rerun writer for {self.path!r} stopped ({exc}); logging disabled')
