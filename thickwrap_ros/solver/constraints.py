@@ -67,9 +67,12 @@ def evaluate(surface: Surface, profile: Profile, drive, z, p: float,
     """
     s_oa, sig_a, sig_b, q = (float(v) for v in z)
     ds = drive.evaluate(p, q)
+    dd = ds.do_dp + ds.do_dq + ds.di_dp + ds.di_dq + (ds.deps_dp, ds.deps_dq)
+    if wrap_mod.choose(method, surface) == wrap_mod.FAST:
+        g, G_z, G_p, w = wrap_mod.fast_constraints(surface, profile, s_oa, sig_a, sig_b, ds.eps, ds.o, ds.i, dd)
+        return Evaluation(g, G_z, G_p, w, ds.eps, ds)
     w = wrap_mod.integrate(surface, profile, sig_a, sig_b, s_oa, ds.eps, method)
     sob = (w.ds_ob_ds_oa, -w.f_a * w.ds_ob_ds_oa, w.f_b, w.kappa_eps)
-    dd = ds.do_dp + ds.do_dq + ds.di_dp + ds.di_dq + (ds.deps_dp, ds.deps_dq)
     g, G_z, G_p = kernel.constraint_system(tuple(w.frame_a), tuple(w.point_a), tuple(w.frame_b),
                                            tuple(w.point_b), s_oa, w.s_ob, ds.eps, profile.l0,
                                            ds.o, ds.i, sob, dd)

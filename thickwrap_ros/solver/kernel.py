@@ -255,3 +255,35 @@ def constraint_system(fa, pa, fb, pb, s_oa, s_ob, eps, l0, o, i, sob, drive):
     g[2] = d_c + s_ob - l0 * (1.0 + eps)
     g[3] = d_p - pb[0]
     return g, G_z, G_p
+
+
+@jit
+def wrap_constraints(a1, a2, c0, c1, c2, l0, stretch, nu, scale, s_oa, sigma_a, sigma_b, eps, n,
+                     min_den, A, B, C, o, i, drive):
+    """The fast path of ``constraints.evaluate`` on an ellipse, in one compiled call.
+
+    Inner integration (``erk_wrap``, Eq. 6.47-6.50), the end frames and profile points, the
+    pull transmission ds_OB/ds_OA = exp(kappa_v) rho_A/rho_B (ds/dphi)_B/(ds/dphi)_A
+    (Eq. 6.44) and the constraints (``constraint_system``, Eq. 6.33-6.36). The same steps
+    run in Python in ``wrap.integrate`` and ``constraints.evaluate`` on the reference path.
+    Returns (status, g, G_z, G_p, (s_OB, kappa_eps, kappa_v, pull, f_A, f_B), fa, pa, fb, pb).
+    """
+    fa = ellipse_frame(a1, a2, sigma_a)
+    pa = profile_point(c0, c1, c2, l0, stretch, nu, scale, s_oa, eps)
+    ra = rates_from(fa[7], fa[8], fa[9], pa[0], pa[1], pa[2], pa[3], pa[4], pa[5], pa[6], pa[7], pa[8])
+    status = WRAP_OK
+    s_ob, k_eps, k_v = s_oa, 0.0, 0.0
+    if ra[5] <= min_den:
+        status = WRAP_BAD_DENOMINATOR
+    elif sigma_b != sigma_a:
+        s_ob, k_eps, k_v, status = erk_wrap(a1, a2, c0, c1, c2, l0, stretch, nu, scale, sigma_a, sigma_b,
+                                            s_oa, eps, n, min_den, A, B, C)
+    fb = ellipse_frame(a1, a2, sigma_b)
+    pb = profile_point(c0, c1, c2, l0, stretch, nu, scale, s_ob, eps)
+    rb = rates_from(fb[7], fb[8], fb[9], pb[0], pb[1], pb[2], pb[3], pb[4], pb[5], pb[6], pb[7], pb[8])
+    if status == WRAP_OK and rb[5] <= min_den:
+        status = WRAP_BAD_DENOMINATOR
+    pull = math.exp(k_v) * fa[7] / fb[7] * rb[4] / ra[4]
+    sob = (pull, -ra[0] * pull, rb[0], k_eps)
+    g, G_z, G_p = constraint_system(fa, pa, fb, pb, s_oa, s_ob, eps, l0, o, i, sob, drive)
+    return status, g, G_z, G_p, (s_ob, k_eps, k_v, pull, ra[0], rb[0]), fa, pa, fb, pb

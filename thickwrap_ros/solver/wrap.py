@@ -29,8 +29,8 @@ from scipy.integrate import solve_ivp
 from scipy.integrate._ivp import dop853_coefficients as _dop853
 
 from . import kernel
-from .profile import Profile
-from .surface import Ellipse, Surface
+from .profile import Profile, ProfilePoint
+from .surface import Ellipse, Frame, Surface
 
 #: Relative and absolute tolerances of the inner integration (absolute in units of l0).
 INNER_RTOL = 1e-12
@@ -65,16 +65,24 @@ def choose(method: str, surface: Surface) -> str:
 
 def _fixed(surface: Ellipse, profile: Profile, sigma_a, sigma_b, s_oa, eps, n=None):
     if n is None:
-        n = max(1, math.ceil(abs(sigma_b - sigma_a) / FIXED_MAX_STEP))
+        n = _steps(sigma_a, sigma_b)
     s, z, kv, status = kernel.erk_wrap(surface.a1, surface.a2, *profile.kernel_args, float(sigma_a),
                                        float(sigma_b), float(s_oa), float(eps), int(n), MIN_DENOMINATOR,
                                        _A, _B, _C)
+    _raise_for(status, s)
+    return s, z, kv
+
+
+def _steps(sigma_a, sigma_b) -> int:
+    return max(1, math.ceil(abs(sigma_b - sigma_a) / FIXED_MAX_STEP))
+
+
+def _raise_for(status: int, s: float) -> None:
     if status != kernel.WRAP_OK:
         raise ArithmeticError({kernel.WRAP_LEFT_MUSCLE: f'wrapped centerline s = {s:.6g} leaves the muscle',
                                kernel.WRAP_BAD_DENOMINATOR: '1 + b dalpha/ds <= 0 (Eq. 6.48)',
                                kernel.WRAP_NOT_FINITE: 'inner integration produced a non-finite value'}
                               [status])
-    return s, z, kv
 
 
 class Rates(NamedTuple):
@@ -145,6 +153,18 @@ def integrate(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float
     rb = _rates_at(fb, pb, s_ob)
     pull = math.exp(kappa_v) * fa.rho / fb.rho * rb.dsdphi / ra.dsdphi      # Eq. (6.44)
     return Wrap(s_ob, kappa_eps, kappa_v, pull, ra.f, rb.f, fa, pa, fb, pb)
+
+
+def fast_constraints(surface: Ellipse, profile: Profile, s_oa: float, sigma_a: float, sigma_b: float,
+                     eps: float, o, i, drive) -> tuple:
+    """(g, G_z, G_p, Wrap) of ``constraints.evaluate`` from one compiled call
+    (``kernel.wrap_constraints``); the fast path only."""
+    _check_arc(sigma_a, sigma_b, MAX_WRAP_SIGMA)
+    status, g, G_z, G_p, w, fa, pa, fb, pb = kernel.wrap_constraints(
+        surface.a1, surface.a2, *profile.kernel_args, float(s_oa), float(sigma_a), float(sigma_b), float(eps),
+        _steps(sigma_a, sigma_b), MIN_DENOMINATOR, _A, _B, _C, o, i, drive)
+    _raise_for(status, w[0])
+    return g, G_z, G_p, Wrap(*w, Frame(*fa), ProfilePoint(*pa), Frame(*fb), ProfilePoint(*pb))
 
 
 def s_along(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float, s_oa: float,
