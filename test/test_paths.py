@@ -11,6 +11,7 @@ import pytest
 from thickwrap_ros import validation as v
 from thickwrap_ros.config import load_muscles
 from thickwrap_ros.solver import kernel, wrap
+from thickwrap_ros.solver.pose import SolveError
 from thickwrap_ros.solver.surface import Ellipse
 from thickwrap_ros.solver.tracker import Tracker
 
@@ -73,3 +74,37 @@ def test_path_without_numba_works():
     ref = Tracker(load_muscles()[0].model('fast')).update(recs[2]['theta'])
     assert recs[2]['length'] == pytest.approx(ref.pose.length, abs=1e-11)
     assert all(math.isfinite(x['moment_arm']) for x in recs)
+
+
+@pytest.mark.skipif(not kernel.JIT, reason='the compiled Newton needs numba')
+@pytest.mark.parametrize('theta_deg', [-5.0, 10.0, 45.0, 80.0, 95.0])
+def test_compiled_newton_matches_python_newton(theta_deg):
+    model = load_muscles()[0].model('fast')
+    assert model.compiled_newton
+    theta = math.radians(theta_deg)
+    pose = model.solve(theta)
+    rng = np.random.default_rng(int(theta_deg) + 10)
+    for scale in (0.0, 1e-6, 1e-3, 3e-2):
+        guess = pose.z * (1.0 + scale * rng.normal(size=4))
+        za, eva, ita = model.newton_compiled(guess, theta)
+        zb, evb, itb = model.newton_python(guess, theta)
+        assert ita == itb
+        np.testing.assert_array_equal(za, zb)
+        np.testing.assert_array_equal(eva.G_z, evb.G_z)
+        np.testing.assert_array_equal(eva.G_p, evb.G_p)
+        assert eva.wrap == evb.wrap and eva.eps == evb.eps and eva.drive_state == evb.drive_state
+
+
+@pytest.mark.skipif(not kernel.JIT, reason='the compiled Newton needs numba')
+def test_compiled_newton_fails_like_python_newton():
+    model = load_muscles()[0].model('fast')
+    pose = model.solve(0.5)
+    bad_arc = pose.z + np.array([0.0, 0.0, 7.0, 0.0])            # sigma_B - sigma_A > 2 pi
+    far = pose.z + np.array([0.0, 2.0, -2.0, 0.0])               # a start Newton cannot recover from
+    for guess, iters in ((bad_arc, None), (far, 3)):
+        messages = []
+        for newton in (model.newton_compiled, model.newton_python):
+            with pytest.raises(SolveError) as err:
+                newton(guess, 0.5, max_iter=iters)
+            messages.append(str(err.value))
+        assert messages[0] == messages[1]

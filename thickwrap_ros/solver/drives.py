@@ -19,6 +19,8 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from .kernel import humerus_ends
+
 Vec = tuple[float, float]
 
 
@@ -55,15 +57,11 @@ class HumerusDrive:
     unknown_name = 'strain'
 
     def insertion(self, theta: float) -> Vec:
-        L = self.length_ji
-        return (self.j[0] - L * math.sin(theta), self.j[1] - L * math.cos(theta))
+        return humerus_ends(self.j, self.length_ji, theta)[0]
 
     def evaluate(self, p: float, q: float) -> DriveState:
-        L = self.length_ji
-        c, s = math.cos(p), math.sin(p)
-        return DriveState(self.o, ZERO, ZERO,
-                          (self.j[0] - L * s, self.j[1] - L * c), (-L * c, L * s), ZERO,
-                          q, 0.0, 1.0)
+        i, di = humerus_ends(self.j, self.length_ji, p)
+        return DriveState(self.o, ZERO, ZERO, i, di, ZERO, q, 0.0, 1.0)
 
 
 @dataclass(frozen=True)

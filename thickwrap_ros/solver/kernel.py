@@ -287,3 +287,90 @@ def wrap_constraints(a1, a2, c0, c1, c2, l0, stretch, nu, scale, s_oa, sigma_a, 
     sob = (pull, -ra[0] * pull, rb[0], k_eps)
     g, G_z, G_p = constraint_system(fa, pa, fb, pb, s_oa, s_ob, eps, l0, o, i, sob, drive)
     return status, g, G_z, G_p, (s_ob, k_eps, k_v, pull, ra[0], rb[0]), fa, pa, fb, pb
+
+
+#: Status codes of ``humerus_newton`` (WRAP_OK is success).
+NEWTON_BAD_START, NEWTON_LEFT_DOMAIN, NEWTON_NOT_CONVERGED, NEWTON_SINGULAR = 10, 11, 12, 13
+#: Status of an evaluation whose wrapped arc is outside (-max_wrap, max_wrap).
+WRAP_ARC = 4
+
+
+@jit
+def humerus_ends(j, length_ji, theta):
+    """I = J + |JI| (-sin theta, -cos theta) and dI/dtheta (``drives.HumerusDrive``)."""
+    c = math.cos(theta)
+    s = math.sin(theta)
+    return (j[0] - length_ji * s, j[1] - length_ji * c), (-length_ji * c, length_ji * s)
+
+
+@jit
+def _humerus_constraints(a1, a2, c0, c1, c2, l0, stretch, nu, scale, o, j, length_ji, theta, z,
+                         max_wrap, max_step, min_den, A, B, C):
+    i, di = humerus_ends(j, length_ji, theta)
+    drive = (0.0, 0.0, 0.0, 0.0, di[0], di[1], 0.0, 0.0, 0.0, 1.0)    # q = eps
+    sigma_b = z[2]
+    arc_ok = abs(z[2] - z[1]) < max_wrap
+    if not arc_ok:
+        sigma_b = z[1]
+    n = max(1, math.ceil(abs(sigma_b - z[1]) / max_step))
+    out = wrap_constraints(a1, a2, c0, c1, c2, l0, stretch, nu, scale, z[0], z[1], sigma_b, z[3], n,
+                           min_den, A, B, C, o, i, drive)
+    if not arc_ok:
+        return (WRAP_ARC,) + out[1:]
+    return out
+
+
+@jit
+def _max_abs(g):
+    m = 0.0
+    for k in range(g.shape[0]):
+        if not math.isfinite(g[k]):
+            return math.inf
+        m = max(m, abs(g[k]))
+    return m
+
+
+@jit
+def humerus_newton(a1, a2, c0, c1, c2, l0, stretch, nu, scale, o, j, length_ji, theta, z0, tol,
+                   max_iter, max_wrap, max_step, min_den, A, B, C):
+    """``pose.Model.newton`` for the humerus drive on an ellipse, compiled (fast path).
+
+    The same damped Newton iteration on Eq. (6.33)-(6.36): full step, halved while max|g|
+    does not decrease, down to 1e-3. Returns (status, iterations, z, g, G_z, G_p, w, fa, pa,
+    fb, pb) with w, fa, pa, fb, pb as in ``wrap_constraints`` at the last iterate; status is
+    WRAP_OK on convergence, NEWTON_BAD_START (the WRAP_* reason in ``iterations``),
+    NEWTON_LEFT_DOMAIN, NEWTON_NOT_CONVERGED or NEWTON_SINGULAR.
+    """
+    z = z0.copy()
+    ev = _humerus_constraints(a1, a2, c0, c1, c2, l0, stretch, nu, scale, o, j, length_ji, theta, z,
+                              max_wrap, max_step, min_den, A, B, C)
+    if ev[0] != WRAP_OK:
+        return (NEWTON_BAD_START, ev[0], z) + ev[1:]
+    norm = _max_abs(ev[1])
+    for it in range(1, max_iter + 1):
+        if norm <= tol:
+            return (WRAP_OK, it - 1, z) + ev[1:]
+        rhs = np.empty((4, 1))
+        for k in range(4):
+            rhs[k, 0] = -ev[1][k]
+        try:
+            dz = solve_small(ev[2], rhs)[:, 0]
+        except Exception:  # noqa: BLE001 - numba catches Exception only; this is ZeroDivisionError
+            return (NEWTON_SINGULAR, it, z) + ev[1:]
+        if not math.isfinite(_max_abs(dz)):
+            return (NEWTON_SINGULAR, it, z) + ev[1:]
+        step = 1.0
+        while True:
+            zt = z + step * dz
+            evt = _humerus_constraints(a1, a2, c0, c1, c2, l0, stretch, nu, scale, o, j, length_ji, theta,
+                                       zt, max_wrap, max_step, min_den, A, B, C)
+            nt = _max_abs(evt[1]) if evt[0] == WRAP_OK else math.inf
+            if nt < norm or step < 1e-3:
+                break
+            step *= 0.5
+        if not math.isfinite(nt):
+            return (NEWTON_LEFT_DOMAIN, it, z) + ev[1:]
+        z, ev, norm = zt, evt, nt
+    if norm <= tol:
+        return (WRAP_OK, max_iter, z) + ev[1:]
+    return (NEWTON_NOT_CONVERGED, max_iter, z) + ev[1:]

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import constraints, kernel, wrap
+from .drives import HumerusDrive
 from .profile import Profile
 from .surface import Surface
 
@@ -98,8 +99,43 @@ class Model:
     integrator: str = wrap.AUTO       # inner integration: 'auto', 'fast' or 'reference'
 
     # ------------------------------------------------------------------ Newton
+    @property
+    def compiled_newton(self) -> bool:
+        """Whether ``newton`` runs as one compiled call (``kernel.humerus_newton``): the
+        fast path on an ellipse with the humerus drive."""
+        return isinstance(self.drive, HumerusDrive) and wrap.choose(self.integrator, self.surface) == wrap.FAST
+
     def newton(self, z0, p: float, profile: Profile | None = None, max_iter: int | None = None):
         """Damped Newton on g(z, p) = 0. Returns (z, evaluation, iterations)."""
+        if self.compiled_newton:
+            return self.newton_compiled(z0, p, profile, max_iter)
+        return self.newton_python(z0, p, profile, max_iter)
+
+    def newton_compiled(self, z0, p: float, profile: Profile | None = None, max_iter: int | None = None):
+        """``newton_python``'s iteration in one call of ``kernel.humerus_newton``."""
+        prof = profile or self.profile
+        d = self.drive
+        out = kernel.humerus_newton(self.surface.a1, self.surface.a2, *prof.kernel_args, tuple(d.o), tuple(d.j),
+                                    d.length_ji, float(p), np.array(z0, dtype=float), self.tol * prof.l0,
+                                    max_iter or self.max_iter, wrap.MAX_WRAP_SIGMA, *wrap.FIXED_SETTINGS)
+        status, its, z, g, G_z, G_p, w, fa, pa, fb, pb = out
+        if status == kernel.NEWTON_BAD_START:
+            try:
+                wrap.raise_for_status(its, w[0], z[2] - z[1])
+            except ArithmeticError as exc:
+                raise SolveError(f'starting point outside the model: {exc}') from exc
+        if status == kernel.NEWTON_SINGULAR:
+            raise SolveError('singular constraint Jacobian')
+        if status == kernel.NEWTON_LEFT_DOMAIN:
+            raise SolveError('Newton step left the domain of the model')
+        if status == kernel.NEWTON_NOT_CONVERGED:
+            raise SolveError(f'Newton did not converge: max|g| = {_norm(g):.3e} after {its} iterations')
+        ev = constraints.Evaluation(g, G_z, G_p, wrap.from_kernel(w, fa, pa, fb, pb), float(z[3]),
+                                    d.evaluate(p, float(z[3])))
+        return z, ev, its
+
+    def newton_python(self, z0, p: float, profile: Profile | None = None, max_iter: int | None = None):
+        """Damped Newton with the evaluation of ``constraints.evaluate`` (any drive, either path)."""
         prof = profile or self.profile
         tol = self.tol * prof.l0
         z = np.array(z0, dtype=float)

@@ -48,6 +48,8 @@ FIXED_MAX_STEP = 0.1
 _A = np.ascontiguousarray(_dop853.A[:_dop853.N_STAGES, :_dop853.N_STAGES])
 _B = np.ascontiguousarray(_dop853.B)
 _C = np.ascontiguousarray(_dop853.C[:_dop853.N_STAGES])
+#: (max step, smallest denominator, A, B, C): the fixed-step settings the kernels take.
+FIXED_SETTINGS = (FIXED_MAX_STEP, MIN_DENOMINATOR, _A, _B, _C)
 
 REFERENCE, FAST, AUTO = 'reference', 'fast', 'auto'
 
@@ -69,7 +71,7 @@ def _fixed(surface: Ellipse, profile: Profile, sigma_a, sigma_b, s_oa, eps, n=No
     s, z, kv, status = kernel.erk_wrap(surface.a1, surface.a2, *profile.kernel_args, float(sigma_a),
                                        float(sigma_b), float(s_oa), float(eps), int(n), MIN_DENOMINATOR,
                                        _A, _B, _C)
-    _raise_for(status, s)
+    raise_for_status(status, s)
     return s, z, kv
 
 
@@ -77,7 +79,11 @@ def _steps(sigma_a, sigma_b) -> int:
     return max(1, math.ceil(abs(sigma_b - sigma_a) / FIXED_MAX_STEP))
 
 
-def _raise_for(status: int, s: float) -> None:
+def raise_for_status(status: int, s: float, arc: float = math.nan) -> None:
+    """ArithmeticError with the reason of a kernel WRAP_* status (nothing for WRAP_OK);
+    s is the last centerline coordinate, arc = sigma_B - sigma_A."""
+    if status == kernel.WRAP_ARC:
+        _check_arc(0.0, arc, MAX_WRAP_SIGMA)
     if status != kernel.WRAP_OK:
         raise ArithmeticError({kernel.WRAP_LEFT_MUSCLE: f'wrapped centerline s = {s:.6g} leaves the muscle',
                                kernel.WRAP_BAD_DENOMINATOR: '1 + b dalpha/ds <= 0 (Eq. 6.48)',
@@ -163,8 +169,13 @@ def fast_constraints(surface: Ellipse, profile: Profile, s_oa: float, sigma_a: f
     status, g, G_z, G_p, w, fa, pa, fb, pb = kernel.wrap_constraints(
         surface.a1, surface.a2, *profile.kernel_args, float(s_oa), float(sigma_a), float(sigma_b), float(eps),
         _steps(sigma_a, sigma_b), MIN_DENOMINATOR, _A, _B, _C, o, i, drive)
-    _raise_for(status, w[0])
-    return g, G_z, G_p, Wrap(*w, Frame(*fa), ProfilePoint(*pa), Frame(*fb), ProfilePoint(*pb))
+    raise_for_status(status, w[0])
+    return g, G_z, G_p, from_kernel(w, fa, pa, fb, pb)
+
+
+def from_kernel(w, fa, pa, fb, pb) -> Wrap:
+    """Wrap from the tuples of ``kernel.wrap_constraints``."""
+    return Wrap(*w, Frame(*fa), ProfilePoint(*pa), Frame(*fb), ProfilePoint(*pb))
 
 
 def s_along(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float, s_oa: float,
