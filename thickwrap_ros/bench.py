@@ -9,7 +9,9 @@ Measured side by side in one run on this machine:
 3. the bead chain against the continuous transmission in the Table 3.1 setting, at the
    finest chains that fit in the run;
 4. the node end to end: a publisher process sends /joint_states at 1 kHz, this process
-   receives /deltoid/state, with Rerun logging on.
+   receives /deltoid/state, with Rerun logging on and off, beside the same pipeline with
+   a bare rclpy relay in place of the node and with no process in between;
+5. how much a busy thread is frozen by the machine itself, which bounds every latency here.
 """
 from __future__ import annotations
 
@@ -202,7 +204,9 @@ def bench_node(seconds: float, rate: float = 1000.0, pipeline: str = 'node', rer
         cmd = [sys.executable, '-c', RELAY]
     else:   # a process that only sleeps, to keep the RSS and CPU code path
         cmd = [sys.executable, '-c', 'import time; time.sleep(3600)']
-    middle = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    log_path = os.path.join(tmp, 'middle.log')
+    log = open(log_path, 'w', encoding='utf-8')     # noqa: SIM115 - closed after the run
+    middle = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
     rclpy.init()
     rx = rclpy.create_node('bench_receiver')
     lat, stamps, ok = [], [], [0]
@@ -224,9 +228,14 @@ def bench_node(seconds: float, rate: float = 1000.0, pipeline: str = 'node', rer
     reader.start()
     try:
         end = time.monotonic() + 60.0
+        while pipeline == 'node' and middle.poll() is None and time.monotonic() < end and \
+                'thickwrap_node ready' not in open(log_path, encoding='utf-8').read():
+            time.sleep(0.05)
         while pipeline != 'direct' and rx.count_publishers('/deltoid/state') < 1 and time.monotonic() < end:
             time.sleep(0.05)
+        time.sleep(1.0)
         rss0, cpu0 = _proc_stats(middle.pid)
+        writer0 = [_proc_stats(c) for c in _children(middle.pid)]
         pub = subprocess.Popen([sys.executable, '-c', PUBLISHER, str(rate), str(seconds)],
                                stdout=subprocess.PIPE, text=True)
         t_start = time.monotonic()
@@ -237,16 +246,17 @@ def bench_node(seconds: float, rate: float = 1000.0, pipeline: str = 'node', rer
                 rss_samples.append(_proc_stats(middle.pid)[0])
         t_run = time.monotonic() - t_start
         rss1, cpu1 = _proc_stats(middle.pid)
-        kids = [_proc_stats(c) for c in _children(middle.pid)]
+        writer1 = [_proc_stats(c) for c in _children(middle.pid)]
         time.sleep(2.0)
         sent = int(pub.stdout.read().strip() or 0)
     finally:
         reader.stop()
         middle.send_signal(2)
         try:
-            middle.wait(timeout=30)
+            middle.wait(timeout=60)
         except subprocess.TimeoutExpired:
             middle.kill()
+        log.close()
         rx.destroy_node()
         rclpy.try_shutdown()
     lat_ms = 1e3 * np.array(lat) if lat else np.array([math.nan])
@@ -258,9 +268,27 @@ def bench_node(seconds: float, rate: float = 1000.0, pipeline: str = 'node', rer
                 rss_start_mib=rss0, rss_end_mib=rss1,
                 rss_growth_second_half_mib=(rss_samples[-1] - rss_samples[half]) if rss_samples else 0.0,
                 cpu_fraction=(cpu1 - cpu0) / t_run,
-                writer_rss_mib=sum(k[0] for k in kids), writer_cpu_s=sum(k[1] for k in kids), rrd_bytes=os.path.getsize(rrd) if os.path.exists(rrd) else 0,
+                writer_rss_start_mib=sum(k[0] for k in writer0), writer_rss_end_mib=sum(k[0] for k in writer1),
+                writer_cpu_fraction=(sum(k[1] for k in writer1) - sum(k[1] for k in writer0)) / t_run,
+                rrd_bytes=os.path.getsize(rrd) if os.path.exists(rrd) else 0,
                 exit_code=middle.returncode,
                 worst_latencies_ms_at_s=[(round(float(a), 2), round(float(t), 3)) for a, t in worst])
+
+
+def bench_stalls(seconds: float, threshold: float = 1e-3) -> dict:
+    """How often this machine freezes a busy thread: a loop reads the clock as fast as it
+    can and records every gap longer than ``threshold`` seconds. On a quiet dedicated core
+    the gaps are microseconds; what it finds bounds any latency measured here."""
+    gaps = []
+    t0 = last = time.perf_counter()
+    while last - t0 < seconds:
+        now = time.perf_counter()
+        if now - last > threshold:
+            gaps.append(now - last)
+        last = now
+    g = np.array(gaps) if gaps else np.zeros(1)
+    return dict(seconds=seconds, lost_fraction=float(g.sum() / seconds),
+                gaps_over_5ms_per_min=float((g > 5e-3).sum() * 60.0 / seconds), longest_ms=float(1e3 * g.max()))
 
 
 def run(smoke: bool, node_seconds: float) -> dict:
@@ -272,8 +300,12 @@ def run(smoke: bool, node_seconds: float) -> dict:
     out = dict(tracker=fast, tracker_reference=ref, cold=cold,
                cold_over_update=cold['cold_ms'] / per_update_ms,
                beads=bench_beads([8, 32] if smoke else [8, 32, 128, 256, 1024]))
-    out['node'] = bench_node(1.0 if smoke else node_seconds)
-    out['dds_baseline'] = bench_node(1.0 if smoke else node_seconds, pipeline='direct')
+    secs = 1.0 if smoke else node_seconds
+    out['stalls'] = bench_stalls(1.0 if smoke else 10.0)
+    out['node'] = bench_node(secs)
+    out['node_rerun_off'] = bench_node(secs, rerun=False)
+    out['relay'] = bench_node(secs, pipeline='relay')
+    out['dds_baseline'] = bench_node(secs, pipeline='direct')
     return out
 
 
@@ -291,18 +323,23 @@ def print_table(r: dict) -> None:
     for b in r['beads']['rows']:
         print(f'  {b["n"]:5d}   {b["bead_error"]:10.2e}   {b["continuous_error"]:10.2e}   {b["bead_ms"]:8.3f}'
               f'   {b["continuous_ms"]:8.3f}   {b["ratio"]:6.0f}')
-    print('Node end to end (publisher process -> thickwrap_node -> this process), Rerun on')
-    print(f'  sent {n["sent"]}, answered {n["answered"]} ({100 * n["answered_fraction"]:.2f} %), OK {n["ok"]}')
-    print(f'  latency p50 {n["latency_p50_ms"]:.2f} ms, p99 {n["latency_p99_ms"]:.2f} ms')
-    print(f'  RSS {n["rss_start_mib"]:.1f} -> {n["rss_end_mib"]:.1f} MiB (second-half growth '
-          f'{n["rss_growth_second_half_mib"]:.2f} MiB), CPU {100 * n["cpu_fraction"]:.0f} % of a core, '
-          f'.rrd {n["rrd_bytes"] / 1e6:.1f} MB, node exit {n["exit_code"]}')
-    print(f'  worst latencies [ms @ s]: {n["worst_latencies_ms_at_s"][:4]}')
-    d = r['dds_baseline']
-    print('Baseline: publisher process -> receiver directly (no node), same machine and rate')
-    print(f'  sent {d["sent"]}, received {d["answered"]} ({100 * d["answered_fraction"]:.2f} %), '
-          f'latency p50 {d["latency_p50_ms"]:.2f} ms, p99 {d["latency_p99_ms"]:.2f} ms')
-    print(f'  worst latencies [ms @ s]: {d["worst_latencies_ms_at_s"][:4]}')
+    st = r['stalls']
+    print(f'Machine: a busy loop alone lost {100 * st["lost_fraction"]:.2f} % of {st["seconds"]:.0f} s to freezes '
+          f'over 1 ms; {st["gaps_over_5ms_per_min"]:.0f} per minute over 5 ms, longest {st["longest_ms"]:.0f} ms')
+    print('Publisher process (1 kHz JointState) -> middle -> receiver in this process, run one after another')
+    print('  middle                      answered     p50 ms    p99 ms   >5 ms   CPU    RSS start -> end MiB'
+          ' (2nd-half growth)')
+    rows = (('thickwrap_node, Rerun on', r['node']), ('thickwrap_node, Rerun off', r['node_rerun_off']),
+            ('bare rclpy relay, no solve', r['relay']), ('none (direct DDS)', r['dds_baseline']))
+    for name, x in rows:
+        print(f'  {name:26s} {100 * x["answered_fraction"]:8.2f} %  {x["latency_p50_ms"]:8.2f}  '
+              f'{x["latency_p99_ms"]:8.2f}  {100 * x["over_5ms_fraction"]:5.1f} %  {100 * x["cpu_fraction"]:3.0f} %  '
+              f'{x["rss_start_mib"]:7.1f} -> {x["rss_end_mib"]:6.1f} ({x["rss_growth_second_half_mib"]:+.2f})')
+    n = r['node']
+    print(f'  Rerun writer process: RSS {n["writer_rss_start_mib"]:.1f} -> {n["writer_rss_end_mib"]:.1f} MiB, '
+          f'CPU {100 * n["writer_cpu_fraction"]:.0f} %, .rrd {n["rrd_bytes"] / 1e6:.1f} MB; node exit {n["exit_code"]}')
+    for name, x in rows:
+        print(f'  worst latencies [ms @ s], {name}: {x["worst_latencies_ms_at_s"][:3]}')
 
 
 def main(args) -> int:
@@ -315,7 +352,9 @@ def main(args) -> int:
                     node_answered_fraction=r['node']['answered_fraction'],
                     latency_p50_ms=r['node']['latency_p50_ms'], latency_p99_ms=r['node']['latency_p99_ms'],
                     rss_start_mib=r['node']['rss_start_mib'], rss_end_mib=r['node']['rss_end_mib'],
-                    cpu_fraction=r['node']['cpu_fraction'], details=r)
+                    cpu_fraction=r['node']['cpu_fraction'], relay_latency_p99_ms=r['relay']['latency_p99_ms'],
+                    dds_latency_p99_ms=r['dds_baseline']['latency_p99_ms'],
+                    machine_lost_fraction=r['stalls']['lost_fraction'], details=r)
         json.dump(flat, sys.stdout, indent=1, default=float)
         sys.stdout.write('\n')
     else:
