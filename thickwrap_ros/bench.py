@@ -75,11 +75,24 @@ def bench_cold(poses: int) -> dict:
     return dict(cold_ms=1e3 * statistics.median(times), max_residual=worst)
 
 
+#: Fixed steps of the converged answer in :func:`bench_beads`; a tenth of them gives the
+#: same value to about 1e-15 (``converged_spread``), tighter than scipy's DOP853 at rtol 1e-12.
+CONVERGED_STEPS = 20000
+
+
 def bench_beads(sizes) -> dict:
-    """Bead B chain time and error against the continuous transmission (Table 3.1 setting)."""
+    """Bead B chain against the continuous transmission u_B'/u_A' (Table 3.1 setting).
+
+    Both are compared with the converged answer over the chain's own arc: the inner
+    integration with CONVERGED_STEPS fixed eighth-order steps. ``matched_n`` is the first
+    N whose bead error is at most the continuous (default fast path) error.
+    """
     surf = TABLE_3_1_SURFACE
     prof = cone(TABLE_3_1_B0, math.tan(TABLE_3_1_ALPHA), 1.0e4)
-    out = []
+    wrap.integrate(surf, prof, 1.0, 2.0, 0.0, 0.0)                     # compile and warm up before timing
+    warm = beads.cone_radii(TABLE_3_1_B0, TABLE_3_1_ALPHA, 8, 1.0)
+    beads.transmission_pairwise(surf, warm, beads.chain(surf, warm, math.pi / 2, 1.0))
+    out, spread, scipy_gap = [], 0.0, 0.0
     for n in sizes:
         spacing = 29.231 * 7 / (n - 1)                      # the arc of Table 3.1
         radii = beads.cone_radii(TABLE_3_1_B0, TABLE_3_1_ALPHA, n, spacing)
@@ -89,14 +102,19 @@ def bench_beads(sizes) -> dict:
             sig = beads.chain(surf, radii, math.pi / 2, spacing)
             b = beads.transmission_pairwise(surf, radii, sig)
         t_bead = (time.perf_counter() - t0) / reps
+        conv = math.exp(wrap.fixed_steps(surf, prof, sig[0], sig[-1], 0.0, 0.0, CONVERGED_STEPS)[2])
+        coarse = math.exp(wrap.fixed_steps(surf, prof, sig[0], sig[-1], 0.0, 0.0, CONVERGED_STEPS // 10)[2])
         ref = math.exp(wrap.integrate(surf, prof, sig[0], sig[-1], 0.0, 0.0, wrap.REFERENCE).kappa_v)
+        spread, scipy_gap = max(spread, abs(conv - coarse)), max(scipy_gap, abs(conv - ref))
         t0 = time.perf_counter()
         for _ in range(200):
             c = math.exp(wrap.integrate(surf, prof, sig[0], sig[-1], 0.0, 0.0).kappa_v)
         t_cont = (time.perf_counter() - t0) / 200
-        out.append(dict(n=n, bead_error=abs(b - ref), continuous_error=abs(c - ref),
+        out.append(dict(n=n, bead_error=abs(b - conv), continuous_error=abs(c - conv),
                         bead_ms=1e3 * t_bead, continuous_ms=1e3 * t_cont, ratio=t_bead / t_cont))
-    return dict(rows=out)
+    matched = next((r for r in out if r['bead_error'] <= r['continuous_error']), None)
+    return dict(rows=out, converged_spread=spread, scipy_reference_gap=scipy_gap,
+                matched_n=matched['n'] if matched else None, ratio=(matched or out[-1])['ratio'])
 
 
 PUBLISHER = r'''
@@ -299,7 +317,7 @@ def run(smoke: bool, node_seconds: float) -> dict:
     per_update_ms = 1e3 / fast['updates_per_s']
     out = dict(tracker=fast, tracker_reference=ref, cold=cold,
                cold_over_update=cold['cold_ms'] / per_update_ms,
-               beads=bench_beads([8, 32] if smoke else [8, 32, 128, 256, 1024]))
+               beads=bench_beads([8, 32] if smoke else [8, 32, 128, 1024, 16384, 131072, 262144]))
     secs = 1.0 if smoke else node_seconds
     out['stalls'] = bench_stalls(1.0 if smoke else 10.0)
     out['node'] = bench_node(secs)
@@ -319,10 +337,15 @@ def print_table(r: dict) -> None:
     print(f'Cold position-level solve (reference path): {c["cold_ms"]:.1f} ms, residual {c["max_residual"]:.1e}'
           f'  -> {r["cold_over_update"]:.0f}x a tracker update')
     print('Bead chain (method B) vs continuous, Table 3.1 setting')
-    print('      N   bead error   cont. error    bead ms   cont. ms    ratio')
+    print('       N   bead error   cont. error     bead ms   cont. ms      ratio')
     for b in r['beads']['rows']:
-        print(f'  {b["n"]:5d}   {b["bead_error"]:10.2e}   {b["continuous_error"]:10.2e}   {b["bead_ms"]:8.3f}'
-              f'   {b["continuous_ms"]:8.3f}   {b["ratio"]:6.0f}')
+        print(f'  {b["n"]:6d}   {b["bead_error"]:10.2e}   {b["continuous_error"]:10.2e}   {b["bead_ms"]:9.3f}'
+              f'   {b["continuous_ms"]:8.3f}   {b["ratio"]:8.0f}')
+    bd = r['beads']
+    print(f'  errors against the converged answer ({CONVERGED_STEPS} fixed steps; a tenth of them differs by '
+          f'{bd["converged_spread"]:.1e}, scipy DOP853 at rtol 1e-12 by {bd["scipy_reference_gap"]:.1e})')
+    print('  ' + (f'bead error first at or below the continuous one at N = {bd["matched_n"]}: ratio {bd["ratio"]:.0f}'
+                  if bd['matched_n'] else f'no N matched the continuous error; ratio at the largest N {bd["ratio"]:.0f}'))
     st = r['stalls']
     print(f'Machine: a busy loop alone lost {100 * st["lost_fraction"]:.2f} % of {st["seconds"]:.0f} s to freezes '
           f'over 1 ms; {st["gaps_over_5ms_per_min"]:.0f} per minute over 5 ms, longest {st["longest_ms"]:.0f} ms')
@@ -348,7 +371,7 @@ def main(args) -> int:
         flat = dict(updates_per_s=r['tracker']['updates_per_s'], p50_us=r['tracker']['p50_us'],
                     p99_us=r['tracker']['p99_us'], max_residual=r['tracker']['max_residual'],
                     cold_solve_ms=r['cold']['cold_ms'], cold_over_update=r['cold_over_update'],
-                    bead_ratio=r['beads']['rows'][-1]['ratio'],
+                    bead_ratio=r['beads']['ratio'], bead_matched_n=r['beads']['matched_n'],
                     node_answered_fraction=r['node']['answered_fraction'],
                     latency_p50_ms=r['node']['latency_p50_ms'], latency_p99_ms=r['node']['latency_p99_ms'],
                     rss_start_mib=r['node']['rss_start_mib'], rss_end_mib=r['node']['rss_end_mib'],

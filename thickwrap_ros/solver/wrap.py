@@ -65,7 +65,8 @@ def choose(method: str, surface: Surface) -> str:
     return method
 
 
-def _fixed(surface: Ellipse, profile: Profile, sigma_a, sigma_b, s_oa, eps, n=None):
+def fixed_steps(surface: Ellipse, profile: Profile, sigma_a, sigma_b, s_oa, eps, n=None):
+    """(s_OB, kappa_eps, kappa_v) by ``kernel.erk_wrap`` in n steps (default: FIXED_MAX_STEP)."""
     if n is None:
         n = _steps(sigma_a, sigma_b)
     s, z, kv, status = kernel.erk_wrap(surface.a1, surface.a2, *profile.kernel_args, float(sigma_a),
@@ -149,7 +150,7 @@ def integrate(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float
     if sigma_b == sigma_a:
         return Wrap(s_oa, 0.0, 0.0, 1.0, ra.f, ra.f, fa, pa, fa, pa)
     if choose(method, surface) == FAST:
-        s_ob, kappa_eps, kappa_v = _fixed(surface, profile, sigma_a, sigma_b, s_oa, eps)
+        s_ob, kappa_eps, kappa_v = fixed_steps(surface, profile, sigma_a, sigma_b, s_oa, eps)
     else:
         s_ob, kappa_eps, kappa_v = _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps)[:, -1]
     s_ob, kappa_eps, kappa_v = float(s_ob), float(kappa_eps), float(kappa_v)
@@ -189,7 +190,7 @@ def s_along(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float, 
         out = [float(s_oa)]
         steps = max(1, math.ceil(abs(sigma_b - sigma_a) / FIXED_MAX_STEP / (n - 1)))
         for k in range(n - 1):
-            out.append(_fixed(surface, profile, sig[k], sig[k + 1], out[-1], eps, steps)[0])
+            out.append(fixed_steps(surface, profile, sig[k], sig[k + 1], out[-1], eps, steps)[0])
         return np.array(out)
     return _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps, sig)[0]
 
