@@ -186,7 +186,7 @@ def relay(msg):
     out.status = MuscleState.OK
     pub.publish(out)
 reader = SampleReader(node, JointState, '/joint_states', relay,
-                      QoSProfile(depth=200, reliability=qos_profile_sensor_data.reliability))
+                      QoSProfile(depth=1000, reliability=qos_profile_sensor_data.reliability))
 reader.start()
 try:
     rclpy.spin(node)

@@ -31,9 +31,9 @@ from thickwrap_msgs.msg import MuscleContour, MuscleState
 from visualization_msgs.msg import Marker
 
 from . import ros_init
-from .sample_reader import SampleReader
 from .config import (MUSCLE_FIELDS, ConfigError, MuscleConfig, default_config_path, load_parameters,
                      muscle_from_mapping)
+from .sample_reader import SampleReader
 from .solver.muscle import Activation, muscle_force
 from .solver.pose import SolveError
 from .solver.tracker import Tracker
@@ -49,7 +49,7 @@ NODE_PARAMS = {
 }
 INTEGRATORS = ('auto', 'fast', 'reference')
 CONTOUR_RATE_RANGE = (0.1, 1000.0)
-JOINT_STATE_DEPTH = 200
+JOINT_STATE_DEPTH = 1000
 
 
 def _f(x) -> float:
@@ -145,8 +145,8 @@ class ThickWrapNode(Node):
                 self.get_logger().error(f'cannot write Rerun recording {path!r}: {exc}; logging disabled')
                 self.rerun = None
 
-        # sensor-data QoS (best effort, volatile) with a deeper queue than its default 5, so
-        # that a 1 kHz stream survives the few milliseconds a contour publication takes
+        # sensor-data QoS (best effort, volatile) with a queue of one second at 1 kHz instead
+        # of its default 5, so that a stream survives the freezes of a busy shared machine
         qos = QoSProfile(depth=JOINT_STATE_DEPTH, reliability=qos_profile_sensor_data.reliability,
                          durability=qos_profile_sensor_data.durability,
                          history=qos_profile_sensor_data.history)

@@ -78,10 +78,11 @@ class SampleReader:
                         self._call(got[0])
             except InvalidHandle:
                 return              # the subscription or the node was destroyed
-            except Exception:      # noqa: BLE001 - rcl errors at shutdown
-                if self._stop.is_set() or not context.ok():
-                    return
-                raise
+            except Exception:      # noqa: BLE001 - rcl errors, expected at shutdown only
+                if not (self._stop.is_set() or not context.ok()):
+                    self._node.get_logger().fatal(f'reader of {self.subscription.topic_name} stopped:\n'
+                                                  f'{traceback.format_exc()}')
+                return
 
     def _call(self, msg) -> None:
         try:

@@ -40,8 +40,9 @@ except ImportError:
 
 STRETCH_NONE, STRETCH_AREA, STRETCH_POISSON = 0, 1, 2
 
-#: Status codes of ``erk_wrap``.
-WRAP_OK, WRAP_LEFT_MUSCLE, WRAP_BAD_DENOMINATOR, WRAP_NOT_FINITE = 0, 1, 2, 3
+#: Status codes of ``erk_wrap`` and ``wrap_constraints``; WRAP_ARC: sigma_B - sigma_A outside
+#: (-max_wrap, max_wrap) (``humerus_newton``).
+WRAP_OK, WRAP_LEFT_MUSCLE, WRAP_BAD_DENOMINATOR, WRAP_NOT_FINITE, WRAP_ARC = 0, 1, 2, 3, 4
 
 
 @jit
@@ -291,10 +292,6 @@ def wrap_constraints(a1, a2, c0, c1, c2, l0, stretch, nu, scale, s_oa, sigma_a, 
 
 #: Status codes of ``humerus_newton`` (WRAP_OK is success).
 NEWTON_BAD_START, NEWTON_LEFT_DOMAIN, NEWTON_NOT_CONVERGED, NEWTON_SINGULAR = 10, 11, 12, 13
-#: Status of an evaluation whose wrapped arc is outside (-max_wrap, max_wrap).
-WRAP_ARC = 4
-
-
 @jit
 def humerus_ends(j, length_ji, theta):
     """I = J + |JI| (-sin theta, -cos theta) and dI/dtheta (``drives.HumerusDrive``)."""
