@@ -74,6 +74,7 @@ class Muscle:
         self.activation_warned = False
         self.latest = None            # (stamp msg, Sample, Model) of the last good solve
         self.latest_published = None
+        self.ok_message = MuscleState()
         self.last_t = None
         self.last_theta = None
         self.solves = 0
@@ -212,13 +213,11 @@ class ThickWrapNode(Node):
             mu.state_pub.publish(out)
 
     def _solve(self, mu: Muscle, msg: JointState, t: float) -> MuscleState:
-        out = MuscleState()
-        out.header.stamp = msg.header.stamp
-        out.header.frame_id = self.frame_id
-        out.name = mu.cfg.name
-        out.activation = _f(mu.activation)
+        act = None
 
         def fail(status, text):
+            out = self._stamped(MuscleState(), mu, msg)
+            out.activation_state = _f(act) if act is not None else 0.0
             out.status = status
             out.status_message = text
             mu.failures += 1
@@ -250,7 +249,6 @@ class ThickWrapNode(Node):
         elif mu.last_t is not None and t > mu.last_t:
             theta_dot = (theta - mu.last_theta) / (t - mu.last_t)
         act = mu.activation_state.step(mu.activation, t - mu.last_t if mu.last_t is not None else 0.0)
-        out.activation_state = _f(act)
         mu.last_t, mu.last_theta = t, theta
         res = mu.tracker.try_update(theta, theta_dot)
         if res.sample is None:
@@ -266,6 +264,10 @@ class ThickWrapNode(Node):
         if not all(math.isfinite(v) for v in values):
             mu.tracker.reset()
             return fail(MuscleState.SOLVER_FAILED, 'solver returned a non-finite value')
+        # one message per muscle is reused for OK samples (publish copies it): every field is
+        # set here, and status_message stays empty
+        out = self._stamped(mu.ok_message, mu, msg)
+        out.activation_state = _f(act)
         (out.length, out.length_rate, out.moment_arm, out.line_of_action_moment_arm, out.strain,
          out.wrap_angle, out.force, out.passive_force, out.torque,
          out.normalized_fiber_length) = (float(v) for v in values)
@@ -278,6 +280,13 @@ class ThickWrapNode(Node):
             self.rerun.scalars(mu.cfg.name, t, (p.length, smp.length_rate, smp.moment_arm,
                                                  smp.line_of_action_moment_arm, p.strain, mu.activation,
                                                  act, hill.force, torque))
+        return out
+
+    def _stamped(self, out: MuscleState, mu: Muscle, msg: JointState) -> MuscleState:
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = self.frame_id
+        out.name = mu.cfg.name
+        out.activation = _f(mu.activation)
         return out
 
     def _on_contour_timer(self) -> None:
