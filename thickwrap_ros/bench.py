@@ -195,15 +195,11 @@ except KeyboardInterrupt:
 reader.stop()
 '''
 
-#: What sits between the publisher process and the receiver in :func:`bench_node`.
-PIPELINES = ('node', 'relay', 'direct')
 
-
-def bench_node(seconds: float, rate: float = 1000.0, pipeline: str = 'node', rerun: bool = True,
-               params: tuple = ()) -> dict:
+def bench_node(seconds: float, rate: float = 1000.0, pipeline: str = 'node', rerun: bool = True) -> dict:
     """Publisher process -> ``pipeline`` -> receiver in this process.
 
-    ``node`` is thickwrap_node with ``params`` (``name:=value``) and Rerun on or off;
+    ``node`` is thickwrap_node with Rerun on or off;
     ``relay`` is a bare rclpy process that republishes each JointState as a MuscleState
     with no solve, which shows what one Python hop costs on this machine; ``direct`` has
     the receiver listen to the publisher, which shows what DDS costs alone.
@@ -216,8 +212,7 @@ def bench_node(seconds: float, rate: float = 1000.0, pipeline: str = 'node', rer
     tmp = tempfile.mkdtemp(prefix='thickwrap_bench_')
     rrd = os.path.join(tmp, 'bench.rrd')
     if pipeline == 'node':
-        cmd = [node_executable(), '--ros-args', '-p', f'rrd_path:={rrd}' if rerun else "rrd_path:=''"] + \
-            [arg for p in params for arg in ('-p', p)]
+        cmd = [node_executable(), '--ros-args', '-p', f'rrd_path:={rrd}' if rerun else "rrd_path:=''"]
     elif pipeline == 'relay':
         cmd = [sys.executable, '-c', RELAY]
     else:   # a process that only sleeps, to keep the RSS and CPU code path

@@ -24,8 +24,6 @@ import threading
 
 import numpy as np
 
-from .rerun_writer import SERIES, TIMELINE  # noqa: F401 - re-exported for readers of the .rrd
-
 
 class RerunLogger:
     """Client of one writer process. ``close()`` flushes, and returns once the file is complete.
