@@ -20,7 +20,6 @@ from .solver.profile import deltoid_parabola
 from .solver.surface import Ellipse
 
 NODE_NAME = 'thickwrap_node'
-INF = math.inf
 
 
 class Field(NamedTuple):

@@ -258,19 +258,17 @@ class ThickWrapNode(Node):
         p = smp.pose
         hill = muscle_force(act, p.length, smp.length_rate, mu.hill)
         torque = hill.force * smp.moment_arm
-        values = (p.length, smp.length_rate, smp.moment_arm, smp.line_of_action_moment_arm,
-                  p.strain, p.wrap_angle, hill.force, hill.passive_force, torque,
-                  hill.normalized_fiber_length)
-        if not all(math.isfinite(v) for v in values):
+        muscle = (hill.force, hill.passive_force, torque, hill.normalized_fiber_length)
+        if not all(math.isfinite(v) for v in muscle):     # try_update has checked the geometry
             mu.tracker.reset()
-            return fail(MuscleState.SOLVER_FAILED, 'solver returned a non-finite value')
+            return fail(MuscleState.SOLVER_FAILED, 'muscle model returned a non-finite value')
         # one message per muscle is reused for OK samples (publish copies it): every field is
         # set here, and status_message stays empty
         out = self._stamped(mu.ok_message, mu, msg)
         out.activation_state = _f(act)
-        (out.length, out.length_rate, out.moment_arm, out.line_of_action_moment_arm, out.strain,
-         out.wrap_angle, out.force, out.passive_force, out.torque,
-         out.normalized_fiber_length) = (float(v) for v in values)
+        out.length, out.length_rate, out.strain, out.wrap_angle = p.length, smp.length_rate, p.strain, p.wrap_angle
+        out.moment_arm, out.line_of_action_moment_arm = smp.moment_arm, smp.line_of_action_moment_arm
+        out.force, out.passive_force, out.torque, out.normalized_fiber_length = (float(v) for v in muscle)
         out.in_contact = bool(p.in_contact)
         out.status = MuscleState.OK
         mu.solves += 1

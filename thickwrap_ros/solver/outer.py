@@ -26,7 +26,6 @@ class Path(NamedTuple):
     z: np.ndarray            # (n, 4) integrated unknowns, before projection
     residual: np.ndarray     # (n,) max|g| of the integrated unknowns
     projected: Pose          # last pose after projection onto the constraints
-    rhs_evaluations: int
 
 
 def integrate(model: Model, start: Pose, p_end: float, p_eval=None,
@@ -43,4 +42,4 @@ def integrate(model: Model, start: Pose, p_end: float, p_eval=None,
         raise ArithmeticError(f'outer integration failed: {out.message}')
     res = np.array([np.max(np.abs(model.evaluate(z, p).g)) for p, z in zip(out.t, out.y.T)])
     projected = model.solve(float(out.t[-1]), guess=out.y[:, -1])
-    return Path(out.t, out.y.T, res, projected, int(out.nfev))
+    return Path(out.t, out.y.T, res, projected)
