@@ -27,7 +27,7 @@
 # The goals are not all met inside anatomical bounds; thickwrap_ros/fit.py says why.
 /**:
   ros__parameters:
-    joint: {name: shoulder_elevation, centre: [-2.3825627948853356e-05, 5.208678148337378e-05], min_angle: -0.1, max_angle: 2.2}
+    joint: {name: shoulder_elevation, centre: [-2.3825627948853356e-05, 5.208678148337378e-05], min_angle: 0.0, max_angle: 2.2}
     surfaces: [humeral_head]
     humeral_head: {shape: ellipse, a1: 0.021046064369765836, a2: 0.018999896319851804}
     muscles: [middle_deltoid, supraspinatus]

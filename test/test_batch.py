@@ -25,7 +25,7 @@ def lifting_channel():
         deltoid_parabola(0.0, 0.01, 0.16, 0.5),
         HumerusDrive((0.01, 0.045), (-0.02, 0.0), 0.1125),
     )
-    return MuscleChannel(model, load_muscles()[0].hill(), -0.2, 1.9)
+    return MuscleChannel(model, load_muscles()[0].hill, -0.2, 1.9)
 
 
 def trajectory():
@@ -96,9 +96,9 @@ def test_batch_matches_the_channel_across_liftoff_and_touchdown():
 def test_process_tables_agree_between_the_paths():
     t, th, vel, u = trajectory()
     base = analysis.settings()
-    lifting = dataclasses.replace(
-        base.muscles[0], bmax=0.01, origin=(0.01, 0.045), max_angle=1.9
-    )  # the geometry of lifting_channel
+    m = base.muscles[0].with_values(bmax=0.01, origin=(0.01, 0.045))
+    lifting = dataclasses.replace(m, joint=dataclasses.replace(m.joint, max_angle=1.9))
+    # the geometry of lifting_channel
     st = dataclasses.replace(base, muscles=(lifting,))
     arrays = {'time': t, 'position': th, 'velocity': vel, 'excitation': u}
     _, rec, fast = analysis.analyse(arrays, st)

@@ -24,7 +24,7 @@ def test_ok_reading_matches_tracker_and_hill(ch):
     assert r.length == pytest.approx(ref.pose.length, rel=1e-12)
     assert r.moment_arm == pytest.approx(ref.moment_arm, rel=1e-9)
     assert r.length_rate == pytest.approx(-ref.moment_arm * 0.5, rel=1e-9)
-    hill = muscle_force(0.0, ref.pose.length, ref.length_rate, CFG.hill())
+    hill = muscle_force(0.0, ref.pose.length, ref.length_rate, CFG.hill)
     assert r.force == pytest.approx(hill.force, rel=1e-12)
     assert r.torque == pytest.approx(hill.force * ref.moment_arm, rel=1e-12)
     assert (r.theta, r.theta_dot, r.t) == (0.6, 0.5, 10.0)
@@ -96,7 +96,7 @@ def test_angle_outside_range_is_out_of_range_in_the_tracker_too(ch):
 def test_excitation_is_clamped_and_drives_first_order_activation(ch):
     r = ch.step(0.0, 0.5, 0.0, 7.0)
     assert r.excitation == 1.0 and r.activation == 0.0
-    ref = Activation(CFG.hill())
+    ref = Activation(CFG.hill)
     for k in range(1, 20):
         r = ch.step(0.001 * k, 0.5, 0.0, 1.0)
         ref.step(1.0, 0.001)
@@ -115,4 +115,4 @@ def test_reset_forgets_everything(ch):
 
 def test_max_joint_velocity_must_be_positive():
     with pytest.raises(ValueError, match='max_joint_velocity'):
-        MuscleChannel(CFG.model(), CFG.hill(), 0.0, 1.0, 0.0)
+        MuscleChannel(CFG.model(), CFG.hill, 0.0, 1.0, 0.0)

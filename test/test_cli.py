@@ -10,7 +10,8 @@ import sys
 
 import pytest
 
-from thickwrap_ros.config import ConfigError, load_muscles, MUSCLE_FIELDS, muscle_from_mapping
+from thickwrap_ros import model_file
+from thickwrap_ros.config import ConfigError, load_model
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -69,23 +70,49 @@ def test_validate_json():
 
 
 def test_bad_config_names_the_field(tmp_path):
-    base = {k: getattr(load_muscles()[0], k) for k in MUSCLE_FIELDS}
+    base = model_file.flat(load_model())
     for key, value, text in (
-        ('a1', -1.0, 'deltoid.a1'),
-        ('bmax', -0.01, 'deltoid.bmax'),
-        ('nu', 0.6, 'deltoid.nu'),
-        ('origin', (0.0, 0.01), 'inside'),
-        ('joint_to_insertion', 0.005, 'too short'),
+        ('humeral_head.a1', -1.0, 'humeral_head.a1'),
+        ('deltoid.bmax', -0.01, 'deltoid.bmax'),
+        ('deltoid.nu', 0.6, 'deltoid.nu'),
+        ('deltoid.origin', [0.0, 0.01], 'deltoid.origin .* inside'),
+        ('deltoid.insertion_distance', 0.005, 'insertion_distance .* inside the surface'),
+        ('joint.min_angle', 1.8, 'joint.min_angle must be < joint.max_angle'),
+        ('deltoid.profile', 'wedge', 'deltoid.profile must be one of'),
     ):
         bad = dict(base, **{key: value})
         with pytest.raises(ConfigError, match=text):
-            muscle_from_mapping('deltoid', bad)
+            model_file.from_flat(bad)
     p = tmp_path / 'bad.yaml'
     p.write_text(
-        'thickwrap_node:\n  ros__parameters:\n    muscles: [deltoid]\n    deltoid: {a1: 0.04}\n'
+        'thickwrap_node:\n  ros__parameters:\n'
+        '    joint: {name: j, centre: [-0.02, 0.0], min_angle: 0.0, max_angle: 1.0}\n'
+        '    surfaces: [head]\n    head: {shape: circle, radius: 0.02}\n'
+        '    muscles: [deltoid]\n    deltoid: {surface: head, profile: constant}\n'
     )
     r = run('sweep', '--config', str(p))
-    assert r.returncode == 2 and 'deltoid.a2 is missing' in r.stderr
+    assert r.returncode == 2 and 'missing parameter deltoid.origin' in r.stderr, r.stderr
+    assert str(p) in r.stderr and 'Traceback' not in r.stderr
+
+
+def test_sweep_all_prints_every_muscle_and_the_net_torque():
+    shoulder = os.path.join(ROOT, 'config', 'shoulder.yaml')
+    r = run('sweep', '--config', shoulder, '--muscle', 'all', '--steps', '4',
+            '--activation', '0.5', '--format', 'json')
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    names = [m.name for m in load_model(shoulder).muscles]
+    assert list(data['muscles']) == names
+    for k, row in enumerate(data['sum']):
+        each = [data['muscles'][n][k] for n in names]
+        assert row['theta'] == each[0]['theta']
+        assert row['torque'] == pytest.approx(sum(e['torque'] for e in each), rel=1e-12)
+        assert row['torque'] > 0.0  # the deltoid abducts at half activation
+    r = run('sweep', '--muscle', 'all', '--steps', '2', '--format', 'csv')
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert [x['muscle'] for x in rows] == ['deltoid', 'deltoid', 'sum', 'sum']
+    r = run('sweep', '--muscle', 'nope')
+    assert r.returncode == 2 and "no muscle named 'nope'" in r.stderr and 'deltoid' in r.stderr
 
 
 def test_readme_parameter_tables_are_generated_from_the_declarations():

@@ -46,7 +46,7 @@ def test_targets_are_read_and_bad_ones_refused(tmp_path):
 
 
 def test_free_keys_and_bounds():
-    spec = mf.load(os.path.join(CONFIG, 'deltoid_model.yaml')).muscle('deltoid')
+    spec = mf.load(os.path.join(CONFIG, 'deltoid.yaml')).muscle('deltoid')
     prob = fit.Problem.make(spec, ['origin', 'bmax', 'l0'], rest_length=0.2)
     assert prob.names == ('origin[0]', 'origin[1]', 'bmax', 'l0')
     # the thesis deltoid is thicker than imaging reports: 3 cm half-thickness at mid-length
@@ -65,7 +65,7 @@ def test_free_keys_and_bounds():
 
 def test_fit_recovers_a_known_geometry(tmp_path):
     """A target made by the model itself: the fit finds the geometry back from a wrong start."""
-    spec = mf.load(os.path.join(CONFIG, 'deltoid_model.yaml')).muscle('deltoid')
+    spec = mf.load(os.path.join(CONFIG, 'deltoid.yaml')).muscle('deltoid')
     truth = spec.with_values(origin=(0.014, 0.031), insertion_offset=0.004)
     angles = np.arange(0.0, 81.0, 10.0)
     s = fit.sweep(truth, np.radians(angles))

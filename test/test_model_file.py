@@ -162,7 +162,7 @@ def test_missing_keys_are_refused_by_name():
         ('m1', 'l0', -0.1, r'm1\.l0 must lie in'),
         ('m1', 'l0', 'long', r'm1\.l0 must be a number'),
         ('m1', 'l0', True, r'm1\.l0 must be a number'),
-        ('m1', 'l0', 1, r'm1\.l0 must be written as a floating-point number'),
+        ('m1', 'l0', '0.15', r'm1\.l0 must be a number'),
         ('m1', 'l0', math.nan, r'm1\.l0 must lie in'),
         ('m1', 'origin', [0.01], r'm1\.origin must be a list \[x, y\]'),
         ('m1', 'origin', [0.01, 5.0], r'm1\.origin\[1\] must lie in'),
@@ -173,7 +173,7 @@ def test_missing_keys_are_refused_by_name():
         ('head', 'shape', 'torus', r'head\.shape must be one of ellipse, circle'),
         ('head', 'a1', 0.0, r'head\.a1 must lie in'),
         ('joint', 'max_angle', 4.0, r'joint\.max_angle must lie in'),
-        ('joint', 'name', '', r'joint\.name must be a non-empty string'),
+        ('joint', 'name', '', r'joint\.name must not be empty'),
     ],
 )
 def test_bad_values_are_refused_by_name(block, key, value, match):
@@ -214,15 +214,19 @@ def test_with_values_checks_like_the_loader():
         f.muscle('m1').with_values(tan_alpha=0.1)
 
 
-def test_thesis_deltoid_file_gives_the_same_model_as_the_default_config():
-    from thickwrap_ros.config import load_muscles
+def test_default_config_is_the_thesis_deltoid_in_metres():
+    """config/deltoid.yaml: the deltoid of thesis section 6.6, its numbers read as cm."""
+    cm = 0.01
+    f = mf.load(os.path.join(CONFIG, 'deltoid.yaml'))
+    assert f.muscle_names == ('deltoid',) and f.joint.centre == (-2.0 * cm, 0.0)
+    m = f.model('deltoid')
+    assert m.surface == Ellipse(4.2 * cm, 3.0 * cm)
+    assert m.profile == deltoid_parabola(0.0, 3.0 * cm, 16.0 * cm, 0.5)
+    assert m.drive == HumerusDrive((1.22 * cm, 3.04 * cm), (-2.0 * cm, 0.0), 11.25 * cm, 0.0)
 
-    new = mf.load(os.path.join(CONFIG, 'deltoid_model.yaml'))
-    d = load_muscles(os.path.join(CONFIG, 'deltoid.yaml'))[0]  # the per-muscle schema
-    old = d.model()
-    surface, profile, drive, hill = old.surface, old.profile, old.drive, d.hill()
-    angles = (d.min_angle, d.max_angle)
-    m = new.model('deltoid')
-    assert m.surface == surface and m.profile == profile and m.drive == drive
-    assert new.hill('deltoid') == hill
-    assert (new.joint.min_angle, new.joint.max_angle) == angles
+
+def test_an_integer_literal_is_a_double():
+    """ROS types `l0: 1` as an integer; the model takes it as 1.0, as the node does."""
+    data = copy.deepcopy(GOOD)
+    params(data)['joint']['min_angle'] = 0
+    assert mf.parse(data).joint.min_angle == 0.0

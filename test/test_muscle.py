@@ -20,7 +20,7 @@ from thickwrap_ros.solver.surface import circle
 from thickwrap_ros.solver.thickness import constant
 from thickwrap_ros.solver.tracker import Tracker
 
-HILL = load_muscles()[0].hill()
+HILL = load_muscles()[0].hill
 
 
 def test_curves_at_their_defining_points():

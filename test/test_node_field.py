@@ -5,6 +5,7 @@ Several drivers on one joint_states topic, streams that restart, zero stamps, na
 remaps, renamed nodes, parameters changed while running, and values that must be refused.
 """
 
+import dataclasses
 import os
 import signal
 import subprocess
@@ -16,9 +17,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 from thickwrap_msgs.msg import MuscleState
 
-from thickwrap_ros.config import load_muscles, MUSCLE_FIELDS, NODE_PARAMS
+from thickwrap_ros import model_file
+from thickwrap_ros.config import load_model, load_muscles, NODE_PARAMS
 from thickwrap_ros.node import ThickWrapNode
 from thickwrap_ros.solver.tracker import Tracker
 
@@ -129,7 +132,11 @@ def stop(proc):
         (['-p', 'muscles:=[]'], 'muscles'),
         (['-p', 'muscles:=[posterio]'], "no parameter block for 'posterio'"),
         (['-p', 'deltoid.poisson:=0.4'], 'deltoid.poisson'),
-        (['-p', "joint_name:=''"], 'joint_name'),
+        (['-p', "joint.name:=''"], 'joint.name'),
+        (['-p', 'joint_name:=elbow'], 'joint.name'),  # the old schema's name, pointed on
+        (['-p', 'deltoid.a1:=0.05'], 'deltoid.a1 is not a parameter'),
+        (['-p', 'humeral_head.a1:=0.5'], "inside the surface 'humeral_head'"),
+        (['-p', 'deltoid.profile:=wedge'], 'deltoid.profile'),
         (['-p', 'integrator:=bogus'], 'integrator'),
         (['-p', 'deltoid.nu:=abc'], 'deltoid.nu'),
         (['-p', 'max_joint_velocity:=0'], 'max_joint_velocity'),
@@ -326,18 +333,21 @@ def set_remote(peer, params):
 def test_every_runtime_parameter_is_applied_and_every_read_only_refused(live):
     node, peer = live
     runtime = {n for n, s in NODE_PARAMS.items() if s.runtime}
-    assert runtime == {'joint_name', 'frame_id', 'contour_rate_hz', 'stamp_source',
-                       'max_joint_velocity'}
-    assert all(s.runtime for s in MUSCLE_FIELDS.values())
+    assert runtime == {'frame_id', 'contour_rate_hz', 'stamp_source', 'max_joint_velocity'}
+    fixed = {'surfaces', 'muscles', 'humeral_head.shape', 'deltoid.surface', 'deltoid.profile'}
+    for name, spec, _ in model_file.parameters(node.model):
+        assert spec.runtime == (name not in fixed), name
     # read-only ones are refused, with a reason
     for name, value in (('rrd_path', '/tmp/x.rrd'), ('integrator', 'bogus'),
-                        ('integrator', 'reference'), ('muscles', ['a', 'b'])):
+                        ('integrator', 'reference'), ('muscles', ['a', 'b']),
+                        ('deltoid.profile', 'cone')):
         res = set_remote(peer, [Parameter(name, value=value)])[0]
         assert not res.successful and res.reason, name
     # invalid runtime values are refused, with the name in the reason
-    for name, value in (('joint_name', ''), ('frame_id', ''), ('contour_rate_hz', 0.0),
+    for name, value in (('joint.name', ''), ('frame_id', ''), ('contour_rate_hz', 0.0),
                         ('stamp_source', 'gps'), ('max_joint_velocity', -1.0),
-                        ('deltoid.nu', 0.7), ('deltoid.l0', 'long')):
+                        ('deltoid.nu', 0.7), ('deltoid.l0', 'long'),
+                        ('joint.min_angle', 2.0), ('humeral_head.a2', 0.0)):
         res = set_remote(peer, [Parameter(name, value=value)])[0]
         assert not res.successful and name in res.reason, (name, res.reason)
     # the reported crash: bmax 0.05 is fine, then b0 0.04 cannot be posed
@@ -347,9 +357,7 @@ def test_every_runtime_parameter_is_applied_and_every_read_only_refused(live):
     out = peer.send(joint_state(3000, positions=(0.5,)))
     assert out.status == MuscleState.OK
     cfg = load_muscles()[0]
-    import dataclasses
-
-    ref = Tracker(dataclasses.replace(cfg, bmax=0.05).model()).update(0.5)
+    ref = Tracker(cfg.with_values(bmax=0.05).model()).update(0.5)
     assert out.length == pytest.approx(ref.pose.length, rel=1e-12)
     # frame_id, then a Hill field (integer literal): both visible in the next message
     f_before = peer.send(joint_state(3001, positions=(0.5,))).force
@@ -358,7 +366,17 @@ def test_every_runtime_parameter_is_applied_and_every_read_only_refused(live):
         .successful
     out = peer.send(joint_state(3002, positions=(0.5,)))
     assert out.header.frame_id == 'torso'
-    assert out.force == pytest.approx(f_before * 2 * 1142 / cfg.max_isometric_force, rel=1e-9)
+    assert out.force == pytest.approx(
+        f_before * 2 * 1142 / cfg.hill.max_isometric_force, rel=1e-9
+    )
+    # the shared surface: a change reaches the muscle and is checked by a trial solve
+    res = set_remote(peer, [Parameter('humeral_head.a1', value=0.5)])[0]
+    assert not res.successful and 'humeral_head.a1' in res.reason
+    assert set_remote(peer, [Parameter('humeral_head.a1', value=0.041)])[0].successful
+    out = peer.send(joint_state(3002, 500_000_000, positions=(0.5,)))
+    head = dataclasses.replace(cfg.surface, a1=0.041)
+    want = Tracker(dataclasses.replace(cfg.with_values(bmax=0.05), surface=head).model())
+    assert out.length == pytest.approx(want.update(0.5).pose.length, rel=1e-12)
     # contour rate: the timer is recreated at the new period
     assert set_remote(peer, [Parameter('contour_rate_hz', value=4)])[0].successful
     assert node._contour_timer.timer_period_ns == 250_000_000
@@ -370,8 +388,8 @@ def test_every_runtime_parameter_is_applied_and_every_read_only_refused(live):
     assert set_remote(peer, [Parameter('stamp_source', value='receive')])[0].successful
     out = peer.send(joint_state(3004, positions=(0.5,)))
     assert out.status == MuscleState.OK and abs(out.header.stamp.sec - time.time()) < 5
-    # joint_name: the old joint is skipped, the new one answered
-    assert set_remote(peer, [Parameter('joint_name', value='arm_abduction')])[0].successful
+    # joint.name: the old joint is skipped, the new one answered
+    assert set_remote(peer, [Parameter('joint.name', value='arm_abduction')])[0].successful
     assert peer.send(joint_state(3005, positions=(0.5,)), expect_answer=False) is None
     out = peer.send(joint_state(3006, names=('arm_abduction',), positions=(0.6,)))
     assert out.status == MuscleState.OK
@@ -415,9 +433,8 @@ def test_sim_clock_jumping_back_resets_the_streams(ctx):
 def test_markers_have_stable_ids_and_a_colour_per_muscle(ctx):
     from visualization_msgs.msg import Marker, MarkerArray
 
-    base = load_muscles()[0].values()
-    copy = [Parameter(f'copy.{k}', value=list(v) if isinstance(v, tuple) else v)
-            for k, v in dict(base, bmax=0.025).items()]
+    base = load_muscles()[0].with_values(bmax=0.025).block()
+    copy = [Parameter(f'copy.{k}', value=v) for k, v in base.items()]
     node = ThickWrapNode(parameter_overrides=[
         Parameter('rrd_path', value=''), Parameter('muscles', value=['deltoid', 'copy']), *copy,
     ])
@@ -467,3 +484,47 @@ def test_markers_have_stable_ids_and_a_colour_per_muscle(ctx):
         peer.close()
         node.reader.stop()
         node.destroy_node()
+
+
+def test_the_shoulder_preset_runs_in_the_node_with_the_net_torque(ctx):
+    """config/shoulder.yaml: two muscles over one head, each published, and their sum."""
+    path = os.path.join(ROOT, 'config', 'shoulder.yaml')
+    mf = load_model(path)
+    proc = start([NODE, '--ros-args', *NO_RRD, '--params-file', path])
+    peer = Peer(name='shoulder_peer', state_topic='/unused/state')
+    torques, states = [], {m: {} for m in mf.muscle_names}
+    peer.node.create_subscription(JointState, '/joint_torque', torques.append, 10)
+    for m in mf.muscle_names:
+        peer.node.create_subscription(
+            MuscleState, f'/{m}/state',
+            lambda msg, m=m: states[m].setdefault(msg.header.stamp.sec, msg), 100,
+        )
+    drives = [peer.node.create_publisher(Float64, f'/{m}/excitation', 10)
+              for m in mf.muscle_names]
+    try:
+        ready = peer.spin_until(lambda: peer.js.get_subscription_count() > 0, 20.0)
+        assert ready, stop(proc)[1][-2000:]
+        for pub in drives:
+            peer.spin_until(lambda: pub.get_subscription_count() > 0, 10.0)
+            pub.publish(Float64(data=1.0))
+        peer.spin_until(lambda: False, 0.5)
+        for k, th in enumerate((0.1, 0.8, 1.6)):
+            sec = 5000 + k
+            peer.js.publish(joint_state(sec, names=(mf.joint.name,), positions=(th,)))
+            assert peer.spin_until(
+                lambda: all(sec in v for v in states.values())
+                and any(t.header.stamp.sec == sec for t in torques), 5.0
+            )
+            outs = [states[m][sec] for m in mf.muscle_names]
+            assert all(o.status == MuscleState.OK for o in outs), [o.status_message for o in outs]
+            for m, o in zip(mf.muscles, outs):
+                assert o.length == pytest.approx(m.tracker().update(th).pose.length, rel=1e-12)
+            tq = next(t for t in torques if t.header.stamp.sec == sec)
+            assert list(tq.name) == [mf.joint.name]
+            assert tq.effort[0] == pytest.approx(sum(o.torque for o in outs), rel=1e-15)
+            if k:  # activated after the first second
+                assert outs[0].torque > 0.0 and outs[0].torque != outs[1].torque
+    finally:
+        peer.close()
+        code, log = stop(proc)
+    assert code == 0, log[-2000:]

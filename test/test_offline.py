@@ -364,7 +364,7 @@ def test_sweep_plot_draws_thick_against_thin(tmp_path, figure_dir):
     assert np.all(np.isfinite(c['thin_moment_arm']))
     assert np.all(c['moment_arm'] > 1.3 * c['thin_moment_arm'])
     # the thin string: -dl/dtheta is the line-of-action arm (a thin inextensible string)
-    thin = analysis.thin_config(cfg)
+    thin = cfg.thin()
     ch = thin.channel()
     for k, th in enumerate(np.radians([0.0, 40.0, 80.0])):
         rd = ch.step(float(k), float(th), 0.0, 0.0)

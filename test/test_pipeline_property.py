@@ -15,18 +15,11 @@ import os
 from hypothesis import event, given, HealthCheck, settings, strategies as st
 from thickwrap_msgs.msg import MuscleState
 
-from thickwrap_ros import conversion
-from thickwrap_ros.config import (
-    coerce,
-    ConfigError,
-    load_muscles,
-    MUSCLE_FIELDS,
-    muscle_from_mapping,
-    NODE_PARAMS,
-)
+from thickwrap_ros import conversion, model_file
+from thickwrap_ros.config import coerce, ConfigError, load_model, NODE_PARAMS
 
 EXAMPLES = int(os.environ.get('THICKWRAP_PROPERTY_EXAMPLES', '2000'))
-BASE = load_muscles()[0].values()
+BASE = model_file.flat(load_model())  # every model parameter, by its full name
 JOINT = 'shoulder_abduction'
 WILD = st.sampled_from([math.nan, math.inf, -math.inf, -1.0, 0.0, 1e9, -1e9, 'x', True, None])
 FLOAT_FIELDS = [n for n, t in MuscleState.get_fields_and_field_types().items() if t == 'double']
@@ -34,9 +27,11 @@ FLOAT_FIELDS = [n for n, t in MuscleState.get_fields_and_field_types().items() i
 
 def near(key):
     """Draw values around the default: mostly accepted, sometimes not posable."""
-    base = BASE[key]
-    if isinstance(base, tuple):
-        return st.tuples(*(st.floats(v - 0.002, v + 0.002) for v in base))
+    base, kind = BASE[key], model_file.key_for(key).kind
+    if kind in ('string', 'string_array'):
+        return st.just(base)
+    if kind == 'point':
+        return st.tuples(*(st.floats(v - 0.002, v + 0.002) for v in base)).map(list)
     if not base:
         return st.floats(0.0, 0.002)
     return st.floats(*sorted((0.9 * base, 1.1 * base)))
@@ -44,7 +39,9 @@ def near(key):
 
 def wrong(key):
     """Draw a value outside the range, of the wrong type, or missing."""
-    spec = MUSCLE_FIELDS[key]
+    spec = model_file.key_for(key)
+    if spec.kind in ('string', 'string_array'):
+        return st.one_of(WILD, st.just(''), st.just('wedge'), st.just([]))
     if spec.kind == 'point':
         return st.one_of(st.lists(WILD, max_size=3), WILD)
     return st.one_of(WILD, st.floats(spec.low - 1.0, spec.low, exclude_max=True),
@@ -79,10 +76,11 @@ sample = st.tuples(
 def test_pipeline_never_raises_and_never_publishes_non_finite(values, speed, stream):
     try:
         speed = coerce('max_joint_velocity', NODE_PARAMS['max_joint_velocity'], speed)
-        cfg = muscle_from_mapping('m', values)
+        cfg = model_file.from_flat(values).muscles[0]
+        model_file.check_solvable(cfg)  # as the node checks a muscle before it runs
     except ConfigError as exc:
         assert str(exc)  # refused, with a reason
-        event('parameters refused')
+        event('parameters refused: ' + str(exc).split(' ')[0])
         return
     event('parameters accepted')
     ch = cfg.channel(max_joint_velocity=speed)

@@ -87,13 +87,38 @@ def sweep_records(
     return out
 
 
+def sum_records(per_muscle: dict) -> list[dict]:
+    """
+    Return the net joint torque at each angle: the sum of the muscles' torques [N m].
+
+    A row is OK only where every muscle is; otherwise its torque is empty and its message
+    names the muscles that failed.
+    """
+    out = []
+    for rows in zip(*per_muscle.values()):
+        bad = [m for m, r in zip(per_muscle, rows) if r['status'] != 'OK']
+        rec = {'muscle': 'sum', 'theta': rows[0]['theta'], 'status': 'OK', 'message': ''}
+        if bad:
+            rec.update(status='FAILED', message='not answered by ' + ', '.join(bad))
+        else:
+            rec.update(
+                torque=math.fsum(r['torque'] for r in rows),
+                force=math.fsum(r['force'] for r in rows),
+                passive_force=math.fsum(r['passive_force'] for r in rows),
+            )
+        out.append(rec)
+    return out
+
+
 def cmd_sweep(args) -> int:
     muscles = load_muscles(args.config)
-    muscle = (
-        next((m for m in muscles if m.name == args.muscle), None) if args.muscle else muscles[0]
-    )
-    if muscle is None:
-        raise ConfigError(f'no muscle named {args.muscle!r} in the configuration')
+    if args.muscle in (None, 'all'):
+        chosen = muscles if args.muscle == 'all' or args.plot else muscles[:1]
+    else:
+        chosen = [m for m in muscles if m.name == args.muscle]
+        if not chosen:
+            names = ', '.join(m.name for m in muscles)
+            raise ConfigError(f'no muscle named {args.muscle!r} in the configuration ({names})')
     if args.steps < 1:
         raise ConfigError('--steps must be >= 1')
     if not 0.0 <= args.activation <= 1.0:
@@ -101,21 +126,30 @@ def cmd_sweep(args) -> int:
     if args.plot:
         from .analysis import moment_arm_figure
 
-        chosen = [muscle] if args.muscle else muscles
         steps = max(args.steps, 91)
         print(moment_arm_figure(chosen, args.start_deg, args.stop_deg, steps, args.plot))
         return 0
-    recs = sweep_records(muscle, args.start_deg, args.stop_deg, args.steps, args.activation)
+    recs = {
+        m.name: sweep_records(m, args.start_deg, args.stop_deg, args.steps, args.activation)
+        for m in chosen
+    }
+    total = sum_records(recs) if args.muscle == 'all' else []
+    ok = all(r['status'] == 'OK' for rows in recs.values() for r in rows)
     if args.format == 'json':
-        json.dump(
-            {'muscle': muscle.name, 'units': 'SI (m, rad)', 'records': recs}, sys.stdout, indent=1
-        )
+        if args.muscle == 'all':
+            doc = {'muscles': recs, 'sum': total}
+        else:
+            doc = {'muscle': chosen[0].name, 'records': recs[chosen[0].name]}
+        json.dump({**doc, 'units': 'SI (m, rad, N, N m)'}, sys.stdout, indent=1)
         sys.stdout.write('\n')
-    else:
-        w = csv.DictWriter(sys.stdout, fieldnames=SWEEP_FIELDS, restval='')
-        w.writeheader()
-        w.writerows(recs)
-    return 0 if all(r['status'] == 'OK' for r in recs) else 3
+        return 0 if ok else 3
+    fields = SWEEP_FIELDS if args.muscle != 'all' else ['muscle'] + SWEEP_FIELDS
+    w = csv.DictWriter(sys.stdout, fieldnames=fields, restval='')
+    w.writeheader()
+    for name, rows in recs.items():
+        w.writerows([{'muscle': name, **r} for r in rows] if args.muscle == 'all' else rows)
+    w.writerows(total)
+    return 0 if ok else 3
 
 
 def cmd_validate(args) -> int:
@@ -178,7 +212,10 @@ def main(argv=None) -> int:
     sub = ap.add_subparsers(dest='command', required=True)
     sp = sub.add_parser('sweep', help='solve over a range of humerus angles')
     sp.add_argument('--config', default=None, help='params file (default: config/deltoid.yaml)')
-    sp.add_argument('--muscle', default=None, help='muscle name (default: the first)')
+    sp.add_argument(
+        '--muscle', default=None,
+        help='muscle name (default: the first); all: every muscle and the net torque (sum)',
+    )
     sp.add_argument('--start-deg', type=float, default=0.0)
     sp.add_argument('--stop-deg', type=float, default=90.0)
     sp.add_argument('--steps', type=int, default=19)

@@ -32,11 +32,11 @@ from .config import (
     coerce,
     ConfigError,
     default_config_path,
-    load_muscles,
+    load_model,
     load_parameters,
-    MuscleConfig,
     NODE_PARAMS,
 )
+from .model_file import MuscleSpec
 
 #: Highest rate of the contours in ``review.rrd`` [Hz of stamp time].
 REVIEW_CONTOUR_HZ = 10.0
@@ -92,7 +92,7 @@ def _reading_fields(fields) -> dict:
 class Settings:
     """The node parameters that a recording's answers depend on, from a params file."""
 
-    muscles: tuple  # MuscleConfig, in order
+    muscles: tuple  # model_file.MuscleSpec, in order
     joint_name: str
     frame_id: str
     max_joint_velocity: float
@@ -106,9 +106,10 @@ def settings(config: str | None = None) -> Settings:
     params = load_parameters(path)
     defaults = load_parameters(default_config_path())
     vals = {}
-    for name in ('joint_name', 'frame_id', 'max_joint_velocity', 'integrator'):
+    for name in ('frame_id', 'max_joint_velocity', 'integrator'):
         vals[name] = coerce(name, NODE_PARAMS[name], params.get(name, defaults.get(name)))
-    return Settings(tuple(load_muscles(path)), config_path=path, **vals)
+    mf = load_model(path)
+    return Settings(mf.muscles, joint_name=mf.joint.name, config_path=path, **vals)
 
 
 # ------------------------------------------------------------------------------ running
@@ -151,7 +152,7 @@ class _Rows:
 
 
 def run_muscle(
-    cfg: MuscleConfig,
+    cfg: MuscleSpec,
     rec: bag.Recording,
     st: Settings,
     batch: bool | None = None,
@@ -187,7 +188,7 @@ def run_muscle(
             c = model.contour(pose)
         except (ArithmeticError, ValueError, RuntimeError):
             return
-        contours.append((t, c, cfg.joint_centre, pose.i))
+        contours.append((t, c, cfg.joint.centre, pose.i))
         last_contour[0] = t
 
     fallback_poses = {}
@@ -434,12 +435,7 @@ def summary(rec: bag.Recording, results, st: Settings) -> dict:
 
 
 # ------------------------------------------------------------------------------ figures
-def thin_config(cfg: MuscleConfig) -> MuscleConfig:
-    """Return the thin string of the same geometry: b = 0 and no Poisson contraction."""
-    return dataclasses.replace(cfg, name=f'{cfg.name}_thin', b0=0.0, bmax=0.0, nu=0.0)
-
-
-def angle_curves(cfg: MuscleConfig, angles) -> dict:
+def angle_curves(cfg: MuscleSpec, angles) -> dict:
     """
     Length and moment arms over an angle grid, thick and thin, static (zero velocity).
 
@@ -452,7 +448,7 @@ def angle_curves(cfg: MuscleConfig, angles) -> dict:
     for k in keys:  # an array of its own each
         out[k] = np.full(len(angles), math.nan)
     out['theta'] = np.asarray(angles, dtype=float)
-    for which, c in (('', cfg), ('thin_', thin_config(cfg))):
+    for which, c in (('', cfg), ('thin_', cfg.thin())):
         ch = c.channel()
         for k, th in enumerate(out['theta']):
             r = ch.step(float(k), float(th), 0.0, 0.0)

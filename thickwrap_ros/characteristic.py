@@ -58,7 +58,7 @@ def sweep(model: Model, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def characteristic_curves(cfg, n: int = DEFAULT_POINTS) -> Curves:
-    """Sweep a ``MuscleConfig`` (``thickwrap_ros.config``) over [min_angle, max_angle]."""
+    """Sweep a ``model_file.MuscleSpec`` over [min_angle, max_angle]."""
     if n < 2:
         raise ValueError(f'a sweep needs at least 2 angles, got n={n}')
     theta = np.linspace(cfg.min_angle, cfg.max_angle, n)

@@ -2,7 +2,7 @@
 The model file: one joint, shared surfaces and several muscles, as a ROS params file.
 
 A ROS params file has no lists of mappings, so the schema is names plus one block per name
-(``config/shoulder.yaml``, ``config/deltoid_model.yaml``)::
+(``config/deltoid.yaml``, ``config/shoulder.yaml``)::
 
     /**:
       ros__parameters:
@@ -20,10 +20,11 @@ A ROS params file has no lists of mappings, so the schema is names plus one bloc
           max_isometric_force: ..    # and the other Hill fields (HILL_FIELDS)
 
 The ROS nesting gives the parameter names (``joint.name``, ``middle_deltoid.l0``). Every key
-has a type, a range and a description in ``KEYS``; a value of the wrong type or outside
-its range, an unknown key, a missing key, and a listed name without a block are refused
-with a ``ModelFileError`` naming the parameter. Doubles must be written as floating-point
-numbers (0.0, not 0), as ROS types a parameter from its YAML value.
+has a type, a range, a description and a runtime flag in ``KEYS`` (``spec.Spec``, the type
+of the node's own parameters too); a value of the wrong type or outside its range, an
+unknown key, a missing key, and a listed name without a block are refused with a
+``ConfigError`` naming the parameter. An integer literal is taken for a double, as the
+node takes ``-p a1:=0``.
 
 The frame is the thesis' (section 6.6): every surface is centred at the origin, theta is
 the angle of the humeral axis from the downward vertical, positive toward -x, and the
@@ -38,111 +39,120 @@ all read the file through this module.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
-from typing import NamedTuple
 
 import yaml
 
+from .solver.channel import MAX_JOINT_VELOCITY, MuscleChannel
 from .solver.drives import HumerusDrive
 from .solver.muscle import HillParameters
 from .solver.pose import Model
 from .solver.surface import Ellipse
 from .solver.thickness import cone, constant, curved_parabola, deltoid_parabola, Profile
+from .solver.tracker import Tracker
+from .spec import coerce, ConfigError, Spec
 
 WILDCARD = '/**'
 PARAMS = 'ros__parameters'
 #: Samples of the angle range at which the insertion must lie outside the surface.
 INSERTION_CHECKS = 65
+#: Angles of the trial solve that a muscle must pass before the node accepts it.
+TRIAL_ANGLES = 33
 
 
-class ModelFileError(ValueError):
-    """A model-file value is missing, unknown, of the wrong type or outside its range."""
-
-
-class Key(NamedTuple):
-    kind: str  # 'double', 'point' ([x, y] doubles), 'string' or 'string_array'
-    low: float
-    high: float
-    description: str
-    choices: tuple = ()  # allowed values of a 'string' key (empty: any name)
-
+#: A model-file error is a parameter error: it names the parameter.
+ModelFileError = ConfigError
 
 PROFILES = ('deltoid_parabola', 'cone', 'curved_parabola', 'constant')
 SHAPES = ('ellipse', 'circle')
 
-#: The one table: block -> key -> Key. 'file' holds the top-level keys; '<surface>' and
-#: '<muscle>' stand for every name listed in ``surfaces`` and ``muscles``.
-KEYS: dict[str, dict[str, Key]] = {
+
+def _d(low: float, high: float, description: str, runtime: bool = True, **kw) -> Spec:
+    return Spec('double', description, runtime, low, high, **kw)
+
+
+#: The one table: block -> key -> Spec. 'file' holds the top-level lists; 'joint' the joint
+#: block; '<surface>' and '<muscle>' stand for every name listed in ``surfaces`` and
+#: ``muscles``. The names, the shape, the profile and a muscle's surface choose which
+#: parameters exist, so they are read-only in the node; every value may change at runtime.
+KEYS: dict[str, dict[str, Spec]] = {
     'file': {
-        'joint': Key('block', 0, 0, 'the one joint the muscles span'),
-        'surfaces': Key('string_array', 0, 0, 'names of the wrapping surfaces, one block each'),
-        'muscles': Key('string_array', 0, 0, 'names of the muscles, one block each'),
+        'surfaces': Spec(
+            'string_array', 'names of the wrapping surfaces, one block each', False,
+            nonempty=True,
+        ),
+        'muscles': Spec(
+            'string_array', 'names of the muscles, one block each', False, nonempty=True
+        ),
     },
     'joint': {
-        'name': Key('string', 0, 0, 'JointState entry that drives the humerus angle theta'),
-        'centre': Key('point', -2.0, 2.0, 'joint centre J [x, y] in the surface frame [m]'),
-        'min_angle': Key('double', -math.pi, math.pi, 'smallest valid angle theta [rad]'),
-        'max_angle': Key('double', -math.pi, math.pi, 'largest valid angle theta [rad]'),
+        'name': Spec(
+            'string', 'JointState entry that drives the humerus angle theta', True,
+            nonempty=True,
+        ),
+        'centre': Spec(
+            'point', 'joint centre J [x, y] in the surface frame [m]', True, -2.0, 2.0
+        ),
+        'min_angle': _d(-math.pi, math.pi, 'smallest valid angle theta [rad]'),
+        'max_angle': _d(-math.pi, math.pi, 'largest valid angle theta [rad]'),
     },
     '<surface>': {
-        'shape': Key('string', 0, 0, 'ellipse (a1, a2) or circle (radius)', SHAPES),
-        'a1': Key('double', 1e-4, 1.0, 'ellipse: semi-axis along x [m], Eq. (3.10)'),
-        'a2': Key('double', 1e-4, 1.0, 'ellipse: semi-axis along y [m], Eq. (3.10)'),
-        'radius': Key('double', 1e-4, 1.0, 'circle: radius [m]'),
+        'shape': Spec('string', 'ellipse (a1, a2) or circle (radius)', False, choices=SHAPES),
+        'a1': _d(1e-4, 1.0, 'ellipse: semi-axis along x [m], Eq. (3.10)'),
+        'a2': _d(1e-4, 1.0, 'ellipse: semi-axis along y [m], Eq. (3.10)'),
+        'radius': _d(1e-4, 1.0, 'circle: radius [m]'),
     },
     '<muscle>': {
-        'surface': Key('string', 0, 0, 'name of the surface it wraps over (one of surfaces)'),
-        'origin': Key('point', -2.0, 2.0, 'origin O [x, y], fixed [m]'),
-        'insertion_distance': Key(
-            'double',
+        'surface': Spec(
+            'string', 'name of the surface it wraps over (one of surfaces)', False,
+            nonempty=True,
+        ),
+        'origin': Spec('point', 'origin O [x, y], fixed [m]', True, -2.0, 2.0),
+        'insertion_distance': _d(
             -0.5,
             2.0,
             'insertion I: distance from J along the humeral axis, positive toward the elbow '
             '(negative: above J, as the greater tubercle) [m]',
         ),
-        'insertion_offset': Key(
-            'double',
+        'insertion_offset': _d(
             -0.5,
             0.5,
             'insertion I: offset across the humeral axis, positive toward +x at theta = 0 [m]',
         ),
-        'profile': Key('string', 0, 0, 'thickness profile (fields in PROFILE_FIELDS)', PROFILES),
-        'l0': Key('double', 1e-3, 2.0, 'unstretched centerline length [m]'),
-        'b0': Key(
-            'double',
+        'profile': Spec(
+            'string', 'thickness profile; each has its own fields (README, Parameters)', False,
+            choices=PROFILES,
+        ),
+        'l0': _d(1e-3, 2.0, 'unstretched centerline length [m]'),
+        'b0': _d(
             0.0,
             0.5,
             'deltoid_parabola: half-thickness at both ends [m], Eq. (6.52); '
             'cone: half-thickness at O [m], Eq. (3.2)',
         ),
-        'bmax': Key(
-            'double', 0.0, 0.5, 'deltoid_parabola: half-thickness at mid-length [m], Eq. (6.52)'
+        'bmax': _d(0.0, 0.5, 'deltoid_parabola: half-thickness at mid-length [m], Eq. (6.52)'),
+        'tan_alpha': _d(-1.0, 1.0, 'cone: tan of the half-angle, Eq. (3.2), (5.1)'),
+        'b_e': _d(0.0, 0.5, 'curved_parabola: half-thickness at I [m], Eq. (5.84)'),
+        'lambda': _d(
+            0.5, 100.0, 'curved_parabola: vertex position lambda, Eq. (5.84)', low_open=True
         ),
-        'tan_alpha': Key('double', -1.0, 1.0, 'cone: tan of the half-angle, Eq. (3.2), (5.1)'),
-        'b_e': Key('double', 0.0, 0.5, 'curved_parabola: half-thickness at I [m], Eq. (5.84)'),
-        'lambda': Key(
-            'double', 0.5 + 1e-9, 100.0, 'curved_parabola: vertex position lambda, Eq. (5.84)'
-        ),
-        'b': Key('double', 0.0, 0.5, 'constant: half-thickness [m], Eq. (3.61)'),
-        'nu': Key(
-            'double',
+        'b': _d(0.0, 0.5, 'constant: half-thickness [m], Eq. (3.61)'),
+        'nu': _d(
             0.0,
             0.5,
             'Poisson ratio of the lateral contraction: Eq. (6.54) for deltoid_parabola and '
             'constant, Eq. (5.88) for curved_parabola',
         ),
-        'max_isometric_force': Key('double', 1e-3, 1e5, 'Hill model: maximum isometric force [N]'),
-        'optimal_fiber_length': Key('double', 1e-3, 1.0, 'Hill model: optimal fibre length [m]'),
-        'tendon_slack_length': Key('double', 0.0, 1.0, 'Hill model: tendon slack length [m]'),
-        'pennation_angle': Key(
-            'double', 0.0, 1.2, 'Hill model: pennation at optimal fibre length [rad]'
+        'max_isometric_force': _d(1e-3, 1e5, 'Hill model: maximum isometric force [N]'),
+        'optimal_fiber_length': _d(1e-3, 1.0, 'Hill model: optimal fibre length [m]'),
+        'tendon_slack_length': _d(0.0, 1.0, 'Hill model: tendon slack length [m]'),
+        'pennation_angle': _d(0.0, 1.2, 'Hill model: pennation at optimal fibre length [rad]'),
+        'max_contraction_velocity': _d(
+            0.1, 50.0, 'Hill model: maximum contraction velocity [l_opt/s]'
         ),
-        'max_contraction_velocity': Key(
-            'double', 0.1, 50.0, 'Hill model: maximum contraction velocity [l_opt/s]'
-        ),
-        'activation_time_constant': Key('double', 1e-4, 1.0, 'activation time constant [s]'),
-        'deactivation_time_constant': Key('double', 1e-4, 1.0, 'deactivation time constant [s]'),
+        'activation_time_constant': _d(1e-4, 1.0, 'activation time constant [s]'),
+        'deactivation_time_constant': _d(1e-4, 1.0, 'deactivation time constant [s]'),
     },
 }
 
@@ -173,8 +183,13 @@ MUSCLE_COMMON = (
 ) + HILL_FIELDS
 
 
-def key_for(name: str) -> Key:
-    """Key of a parameter by its full ROS name: 'joint.centre', 'deltoid.l0', 'muscles'."""
+def muscle_fields(profile: str) -> tuple:
+    """Return the keys of a muscle block with this profile, in the order of the schema."""
+    return MUSCLE_COMMON + PROFILE_FIELDS[profile]
+
+
+def key_for(name: str) -> Spec:
+    """Spec of a parameter by its full ROS name: 'joint.centre', 'deltoid.l0', 'muscles'."""
     head, _, tail = name.partition('.')
     if not tail:
         return KEYS['file'][head]
@@ -184,44 +199,17 @@ def key_for(name: str) -> Key:
     return block[tail]
 
 
-def _check(name: str, key: Key, value):
-    """Convert and check one value; ModelFileError names the parameter."""
-    if key.kind == 'string':
-        if not isinstance(value, str) or not value:
-            raise ModelFileError(f'{name} must be a non-empty string, got {value!r}')
-        if key.choices and value not in key.choices:
-            raise ModelFileError(
-                f'{name} must be one of {", ".join(key.choices)}, got {value!r}'
-            )
-        return value
+def _check(name: str, key: Spec, value):
+    """Convert and check one value; ConfigError names the parameter."""
+    out = coerce(name, key, value)
     if key.kind == 'string_array':
-        if not isinstance(value, list) or not value:
-            raise ModelFileError(f'{name} must be a non-empty list of names, got {value!r}')
-        for v in value:
-            if not isinstance(v, str) or not v or '.' in v:
+        for v in out:
+            if not v or '.' in v or '/' in v:
                 raise ModelFileError(f'{name}: {v!r} is not a valid name')
-        if len(set(value)) != len(value):
-            raise ModelFileError(f'{name} lists a name twice: {value!r}')
-        return tuple(value)
-    if key.kind == 'point':
-        if not isinstance(value, list) or len(value) != 2:
-            raise ModelFileError(f'{name} must be a list [x, y] of two numbers, got {value!r}')
-        return tuple(_double(f'{name}[{k}]', key, v) for k, v in enumerate(value))
-    return _double(name, key, value)
-
-
-def _double(name: str, key: Key, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ModelFileError(f'{name} must be a number, got {value!r}')
-    if isinstance(value, int):
-        raise ModelFileError(
-            f'{name} must be written as a floating-point number ({value}.0, not {value}): '
-            'ROS types a parameter from its YAML value'
-        )
-    v = float(value)
-    if not (math.isfinite(v) and key.low <= v <= key.high):
-        raise ModelFileError(f'{name} must lie in [{key.low:g}, {key.high:g}], got {value!r}')
-    return v
+        if len(set(out)) != len(out):
+            raise ModelFileError(f'{name} lists a name twice: {out!r}')
+        out = tuple(out)
+    return out
 
 
 @dataclass(frozen=True)
@@ -267,9 +255,10 @@ class ProfileSpec:
             return curved_parabola(f['b_e'], f['lambda'], self.l0, f['nu'])
         return constant(f['b'], self.l0, f['nu'])
 
-    def thin(self) -> Profile:
-        """Return the thin string of the same length: b = 0, no contraction (nu = 0)."""
-        return constant(0.0, self.l0, 0.0)
+    def max_half_thickness(self, points: int = 41) -> float:
+        """Return the largest unstretched half-thickness along [0, l0] [m] (sampled)."""
+        prof = self.build()
+        return max(prof.unstretched(self.l0 * k / (points - 1)) for k in range(points))
 
 
 @dataclass(frozen=True)
@@ -296,8 +285,37 @@ class MuscleSpec:
 
     def thin_model(self, integrator: str = 'auto') -> Model:
         """Build the thin string over the same geometry (b = 0, nu = 0)."""
-        return Model(
-            self.surface.build(), self.profile.thin(), self.drive(), integrator=integrator
+        return self.thin().model(integrator)
+
+    def thin(self) -> 'MuscleSpec':
+        """Return the thin string of the same geometry, named ``<name>_thin``."""
+        prof = ProfileSpec('constant', self.profile.l0, (('b', 0.0), ('nu', 0.0)))
+        return replace(self, name=f'{self.name}_thin', profile=prof)
+
+    @property
+    def min_angle(self) -> float:
+        return self.joint.min_angle
+
+    @property
+    def max_angle(self) -> float:
+        return self.joint.max_angle
+
+    def tracker(self, integrator: str = 'auto') -> Tracker:
+        """Return a tracker that answers OUT_OF_RANGE outside the joint's angle range."""
+        return Tracker(
+            self.model(integrator), min_angle=self.joint.min_angle, max_angle=self.joint.max_angle
+        )
+
+    def channel(
+        self, integrator: str = 'auto', max_joint_velocity: float = MAX_JOINT_VELOCITY
+    ) -> MuscleChannel:
+        """Return the per-sample pipeline of this muscle (``solver.channel``)."""
+        return MuscleChannel(
+            self.model(integrator),
+            self.hill,
+            self.joint.min_angle,
+            self.joint.max_angle,
+            max_joint_velocity,
         )
 
     def block(self) -> dict:
@@ -389,7 +407,7 @@ def _refuse_unknown(where: str, block: dict, allowed, hint: str = '') -> None:
 def _require(where: str, block: dict, names, table: dict) -> dict:
     out = {}
     for k in names:
-        if k not in block:
+        if block.get(k) is None:
             raise ModelFileError(f'missing parameter {where}.{k} ({table[k].description})')
         out[k] = _check(f'{where}.{k}', table[k], block[k])
     return out
@@ -423,7 +441,7 @@ def _muscle(name: str, block, surfaces: dict, joint: Joint) -> MuscleSpec:
     block = _block(name, block)
     table = KEYS['<muscle>']
     kind = _require(name, block, ('profile',), table)['profile']
-    fields = MUSCLE_COMMON + PROFILE_FIELDS[kind]
+    fields = muscle_fields(kind)
     _refuse_unknown(
         name,
         block,
@@ -483,9 +501,58 @@ def _check_geometry(m: MuscleSpec) -> None:
             )
 
 
+def _trial_angles(joint: Joint) -> list[float]:
+    n = TRIAL_ANGLES - 1
+    lo, hi = joint.min_angle, joint.max_angle
+    return [lo + (hi - lo) * k / n for k in range(n + 1)]
+
+
+def check_solvable(m: MuscleSpec, integrator: str = 'auto') -> None:
+    """
+    Raise ModelFileError unless the solver poses the muscle at every trial angle of its range.
+
+    The message names the parameter that is most likely wrong: an end thicker than its
+    clearance from the surface names the profile's end thickness; otherwise it gives the
+    angle and the reason.
+    """
+    tracker = m.tracker(integrator)
+    for th in _trial_angles(m.joint):
+        res = tracker.try_update(th)
+        if res.sample is None:
+            raise ModelFileError(_diagnose(m, th, res.message))
+
+
+#: The profile field that sets the thickness at O (u = 0) and at I (u = l0).
+END_FIELDS = {
+    'deltoid_parabola': ('b0', 'b0'),
+    'cone': ('b0', 'tan_alpha'),
+    'curved_parabola': ('b_e', 'b_e'),
+    'constant': ('b', 'b'),
+}
+
+
+def _diagnose(m: MuscleSpec, theta: float, reason: str) -> str:
+    n = m.name
+    surf = m.surface.build()
+    prof = m.profile.build()
+    drive = m.drive()
+    ends = (
+        ('O', surf.closest(*m.origin)[0], prof.unstretched(0.0)),
+        ('I', surf.closest(*drive.insertion(theta))[0], prof.unstretched(m.profile.l0)),
+    )
+    for k, (end, clearance, b) in enumerate(ends):
+        if b >= clearance:
+            field = END_FIELDS[m.profile.kind][k]
+            return (
+                f'{n}.{field} = {m.profile.value(field):g}: the muscle end at {end} would cut '
+                f'into the surface (half-thickness {b:.4f} m, clearance {clearance:.4f} m)'
+            )
+    return f'{n}: the solver cannot pose the muscle at theta = {theta:.3f} rad ({reason})'
+
+
 def parse(data, node_keys=(), source: str = 'model file') -> ModelFile:
     """
-    Check a params-file mapping and return the ModelFile.
+    Check a params-file mapping (``/**: ros__parameters: ...``) and return the ModelFile.
 
     ``node_keys``: further top-level parameters the caller accepts beside the model (the
     node's own settings); they are passed over here, everything else unknown is refused.
@@ -497,15 +564,28 @@ def parse(data, node_keys=(), source: str = 'model file') -> ModelFile:
         top = next(iter(data.values()))  # a file keyed by the node's name
     if not isinstance(top, dict) or not isinstance(top.get(PARAMS), dict):
         raise ModelFileError(f'{source}: expected "{WILDCARD}:" then "{PARAMS}:" and the model')
-    params = top[PARAMS]
-    for k in ('joint', 'surfaces', 'muscles'):
-        if k not in params:
-            desc = KEYS['file'][k].description
-            raise ModelFileError(f'{source}: missing parameter {k} ({desc})')
+    try:
+        return from_parameters(top[PARAMS], node_keys)
+    except ModelFileError as exc:
+        raise ModelFileError(f'{source}: {exc}') from None
+
+
+def from_parameters(params: dict, node_keys=()) -> ModelFile:
+    """Check the nested ``ros__parameters`` mapping of a model and return the ModelFile."""
+    if 'joint_name' in params:
+        raise ModelFileError(
+            'joint_name is a parameter of the per-muscle schema; the joint is now the block '
+            'joint: {name, centre, min_angle, max_angle} (see config/deltoid.yaml)'
+        )
+    for k, what in (('joint', 'the one joint the muscles span'),
+                    ('surfaces', KEYS['file']['surfaces'].description),
+                    ('muscles', KEYS['file']['muscles'].description)):
+        if params.get(k) is None:
+            raise ModelFileError(f'missing parameter {k} ({what})')
     joint = _joint(params['joint'])
     s_names = _check('surfaces', KEYS['file']['surfaces'], params['surfaces'])
     m_names = _check('muscles', KEYS['file']['muscles'], params['muscles'])
-    reserved = set(KEYS['file']) | set(node_keys)
+    reserved = {'joint'} | set(KEYS['file']) | set(node_keys)
     for n in s_names + m_names:
         if n in reserved:
             raise ModelFileError(f'{n!r} cannot name a surface or muscle: it is a parameter')
@@ -522,8 +602,39 @@ def parse(data, node_keys=(), source: str = 'model file') -> ModelFile:
     return ModelFile(joint, tuple(surfaces.values()), muscles)
 
 
-def load(path: str, node_keys=()) -> ModelFile:
-    """Read and check a model file (ROS params YAML)."""
+def flat(mf: ModelFile) -> dict:
+    """Return every parameter of a model as {full ROS name: value} (see ``parameters``)."""
+    return {name: value for name, _, value in parameters(mf)}
+
+
+def nest(values: dict) -> dict:
+    """Turn {'joint.centre': v, 'muscles': [..], ...} into the nested params mapping."""
+    out: dict = {}
+    for name, v in values.items():
+        head, _, tail = name.partition('.')
+        if tail:
+            out.setdefault(head, {})[tail] = v
+        else:
+            out[head] = v
+    return out
+
+
+def from_flat(values: dict) -> ModelFile:
+    """Check a {full ROS name: value} mapping of a model (the node's parameters)."""
+    return from_parameters(nest(values))
+
+
+def load(path: str, node_keys=None) -> ModelFile:
+    """
+    Read and check a model file (ROS params YAML).
+
+    The node's own settings may stand beside the model (``node_keys``; None: the keys of
+    ``config.NODE_PARAMS``), as in ``config/deltoid.yaml``.
+    """
+    if node_keys is None:
+        from .config import NODE_PARAMS  # config builds on this module
+
+        node_keys = NODE_PARAMS
     try:
         with open(path, encoding='utf-8') as fh:
             data = yaml.safe_load(fh)
@@ -536,8 +647,8 @@ def load(path: str, node_keys=()) -> ModelFile:
         raise ModelFileError(msg if msg.startswith(path) else f'{path}: {msg}') from None
 
 
-def parameters(mf: ModelFile) -> list[tuple[str, Key, object]]:
-    """Every parameter of a model file as (full ROS name, Key, value), for declaring them."""
+def parameters(mf: ModelFile) -> list[tuple[str, Spec, object]]:
+    """Every parameter of a model file as (full ROS name, Spec, value), for declaring them."""
     out = [
         ('surfaces', KEYS['file']['surfaces'], [s.name for s in mf.surfaces]),
         ('muscles', KEYS['file']['muscles'], list(mf.muscle_names)),

@@ -21,6 +21,7 @@ work as in any ROS package. Per muscle ``<m>`` of the ``muscles`` parameter:
 
 from __future__ import annotations
 
+from dataclasses import replace
 import datetime
 import gc
 import math
@@ -42,17 +43,16 @@ from thickwrap_msgs.msg import MuscleContour, MuscleState
 from visualization_msgs.msg import MarkerArray
 
 from . import conversion, parameters, ros_init
+from . import model_file
 from .config import (
     coerce,
     ConfigError,
     default_config_path,
     load_parameters,
-    MUSCLE_FIELDS,
-    muscle_from_mapping,
-    MuscleConfig,
     NODE_NAME,
     NODE_PARAMS,
 )
+from .model_file import check_solvable, KEYS, ModelFile, MuscleSpec
 from .recording import resolve_rrd_path
 from .rerun_log import RerunLogger, values_of
 from .sample_reader import SampleReader
@@ -61,6 +61,11 @@ from .solver.pose import SolveError
 
 #: JointState queue: one second at 1 kHz, so that a stream survives a machine's freezes.
 JOINT_STATE_DEPTH = 1000
+
+
+def _geometry(m: MuscleSpec) -> MuscleSpec:
+    """Return the muscle without the joint's name: what a trial solve depends on."""
+    return replace(m, joint=replace(m.joint, name=''))
 
 
 def bone_outline(surface, n: int = 121):
@@ -72,7 +77,7 @@ def bone_outline(surface, n: int = 121):
 class MuscleIO:
     """One muscle's channel, publishers and counters."""
 
-    def __init__(self, node: Node, cfg: MuscleConfig, channel: MuscleChannel):
+    def __init__(self, node: Node, cfg: MuscleSpec, channel: MuscleChannel):
         self.cfg = cfg
         self.channel = channel
         name = cfg.name
@@ -96,30 +101,15 @@ class ThickWrapNode(Node):
         self.fqn = self.get_fully_qualified_name()
         defaults = load_parameters(default_config_path())
         p = {n: parameters.declare(self, n, s, defaults.get(n)) for n, s in NODE_PARAMS.items()}
-        self.joint_name = p['joint_name']
         self.frame_id = p['frame_id']
         self.stamp_source = p['stamp_source']
         self.max_joint_velocity = p['max_joint_velocity']
         self.integrator = p['integrator']
-        given = parameters.overrides(self)
-        self.muscles: dict[str, MuscleIO] = {}
-        for m in p['muscles']:
-            block = defaults.get(m) if isinstance(defaults.get(m), dict) else {}
-            if not block and not any(k.startswith(f'{m}.') for k in given):
-                raise ConfigError(f'no parameter block for {m!r} (listed in muscles)')
-            values = {
-                key: parameters.declare_raw(self, f'{m}.{key}', spec, block.get(key))
-                for key, spec in MUSCLE_FIELDS.items()
-            }
-            cfg = muscle_from_mapping(m, values)
-            self.muscles[m] = MuscleIO(self, cfg, self._channel(cfg))
-        unknown = parameters.unknown_overrides(self)
-        inside = [k for k in unknown if k.partition('.')[0] in self.muscles]
-        if inside:
-            raise ConfigError(
-                f'{inside[0]} is not a muscle parameter (known: {", ".join(MUSCLE_FIELDS)})'
-            )
-        for k in unknown:
+        self.model = self._declare_model(defaults)
+        self.muscles: dict[str, MuscleIO] = {
+            m.name: MuscleIO(self, m, self._channel(m)) for m in self.model.muscles
+        }
+        for k in parameters.unknown_overrides(self):
             self.get_logger().warn(f'parameter {k} is not a parameter of {NODE_NAME}; ignored')
         for text in parameters.unmatched_params_files(sys.argv, self.fqn):
             self.get_logger().warn(text)
@@ -158,11 +148,70 @@ class ThickWrapNode(Node):
         self._contour_timer = self.create_timer(1.0 / p['contour_rate_hz'], self._on_contour)
         self.create_timer(1.0, self._on_diagnostics)
         self.get_logger().info(
-            f'ready: muscles {list(self.muscles)}, joint {self.joint_name!r} on '
+            f'ready: muscles {list(self.muscles)}, joint {self.model.joint.name!r} on '
             f'{self.reader.subscription.topic_name}'
         )
 
-    def _channel(self, cfg: MuscleConfig) -> MuscleChannel:
+    def _declare_model(self, defaults: dict) -> ModelFile:
+        """
+        Declare the model's parameters (joint, surfaces, muscles) and return the checked model.
+
+        A surface's shape and a muscle's profile choose which further parameters exist, so
+        they are declared first. Defaults come from ``config/deltoid.yaml``; a name listed
+        in ``surfaces`` or ``muscles`` needs a block there or in the overrides.
+        """
+        given = parameters.overrides(self)
+        values = {}
+
+        def declare(name: str, spec, block: str, key: str):
+            b = defaults.get(block)
+            default = b.get(key) if isinstance(b, dict) else None
+            values[name] = parameters.declare_raw(self, name, spec, default)
+            return values[name]
+
+        for key, spec in KEYS['joint'].items():
+            declare(f'joint.{key}', spec, 'joint', key)
+        blocks = (
+            ('surfaces', '<surface>', 'shape', lambda kind: model_file.SHAPE_FIELDS[kind]),
+            ('muscles', '<muscle>', 'profile', model_file.muscle_fields),
+        )
+        for listed, table, chooser, fields in blocks:
+            names = parameters.declare(self, listed, KEYS['file'][listed], defaults.get(listed))
+            values[listed] = names
+            for n in names:
+                if not isinstance(defaults.get(n), dict) and not any(
+                    k.startswith(f'{n}.') for k in given
+                ):
+                    raise ConfigError(f'no parameter block for {n!r} (listed in {listed})')
+                spec = KEYS[table][chooser]
+                kind = coerce(f'{n}.{chooser}', spec, declare(f'{n}.{chooser}', spec, n, chooser))
+                for key in fields(kind):
+                    if key != chooser:
+                        declare(f'{n}.{key}', KEYS[table][key], n, key)
+        self._refuse_misplaced()
+        mf = model_file.from_flat(values)
+        for m in mf.muscles:
+            check_solvable(m, self.integrator)
+        return mf
+
+    def _refuse_misplaced(self) -> None:
+        """Refuse a given parameter that is not declared but belongs to a model block."""
+        listed = ('surfaces', 'muscles')
+        blocks = {'joint'}.union(*(self.get_parameter(k).value for k in listed))
+        for k in parameters.unknown_overrides(self):
+            head = k.partition('.')[0]
+            if k == 'joint_name':
+                raise ConfigError(
+                    'joint_name is not a parameter: the joint is named by joint.name (the '
+                    'model-file schema, see config/deltoid.yaml)'
+                )
+            if head in blocks:
+                known = sorted(n for n in self._parameters if n.startswith(f'{head}.'))
+                raise ConfigError(
+                    f'{k} is not a parameter (the block {head} has: {", ".join(known)})'
+                )
+
+    def _channel(self, cfg: MuscleSpec) -> MuscleChannel:
         ch = cfg.channel(self.integrator, self.max_joint_velocity)
         ch.warm_up()
         return ch
@@ -199,31 +248,31 @@ class ThickWrapNode(Node):
         return SetParametersResult(successful=True)
 
     def _checked(self, params) -> dict:
-        node, muscles = {}, {}
+        node, upd = {}, {}
+        current = model_file.flat(self.model)
         for prm in params:
             if prm.name in NODE_PARAMS:
                 node[prm.name] = coerce(prm.name, NODE_PARAMS[prm.name], prm.value)
-                continue
-            m, _, key = prm.name.partition('.')
-            if m in self.muscles and key in MUSCLE_FIELDS:
-                muscles.setdefault(m, {})[key] = prm.value
-        cfgs = {}
-        for m, upd in muscles.items():
-            values = {**self.muscles[m].cfg.values(), **upd}
+            elif prm.name in current:
+                upd[prm.name] = prm.value
+        mf = self.model
+        if upd:
             try:
-                cfgs[m] = muscle_from_mapping(m, values)
+                mf = model_file.from_flat({**current, **upd})
+                for m in mf.muscles:
+                    if _geometry(m) != _geometry(self.model.muscle(m.name)):
+                        check_solvable(m, self.integrator)
             except ConfigError as exc:
-                if any(f'{m}.{k}' in str(exc) for k in upd):
+                if any(k in str(exc) for k in upd):
                     raise
-                changed = ', '.join(f'{m}.{k} = {v!r}' for k, v in upd.items())
+                changed = ', '.join(f'{k} = {v!r}' for k, v in upd.items())
                 raise ConfigError(f'{changed} refused: {exc}') from None
         speed = node.get('max_joint_velocity', self.max_joint_velocity)
         channels = {}
-        for m, mu in self.muscles.items():
-            if m in cfgs or speed != self.max_joint_velocity:
-                cfg = cfgs.get(m, mu.cfg)
-                channels[m] = (cfg, cfg.channel(self.integrator, speed))
-        return {'node': node, 'channels': channels}
+        for m in mf.muscles:
+            if m != self.muscles[m.name].cfg or speed != self.max_joint_velocity:
+                channels[m.name] = (m, m.channel(self.integrator, speed))
+        return {'node': node, 'model': mf, 'channels': channels}
 
     def _apply_parameters(self, params) -> None:
         pending, self._pending = self._pending, {}
@@ -239,7 +288,7 @@ class ThickWrapNode(Node):
                     old.last_theta,
                 )
                 mu.cfg, mu.channel, mu.latest = cfg, ch, None
-            self.joint_name = node.get('joint_name', self.joint_name)
+            self.model = pending.get('model', self.model)
             self.frame_id = node.get('frame_id', self.frame_id)
             self.stamp_source = node.get('stamp_source', self.stamp_source)
             self.max_joint_velocity = node.get('max_joint_velocity', self.max_joint_velocity)
@@ -293,12 +342,12 @@ class ThickWrapNode(Node):
         return now.to_msg(), now.nanoseconds * 1e-9
 
     def _on_joint_state(self, msg: JointState) -> None:
-        js = conversion.joint_sample(msg.name, msg.position, msg.velocity, self.joint_name)
+        js = conversion.joint_sample(msg.name, msg.position, msg.velocity, self.model.joint.name)
         if js is None:
             self.skipped += 1
             if not self.skip_warned:
                 self.get_logger().warn(
-                    f'skipping JointState messages without {self.joint_name!r} (first seen: '
+                    f'skipping JointState messages without {self.model.joint.name!r} (first seen: '
                     f'{list(msg.name)}); they are counted in /diagnostics'
                 )
                 self.skip_warned = True
@@ -311,7 +360,7 @@ class ThickWrapNode(Node):
                 self._publish(mu, readings[-1], stamp)
         if all(r.ok for r in readings):
             self.torque_pub.publish(
-                conversion.to_joint_torque(readings, stamp, self.frame_id, self.joint_name)
+                conversion.to_joint_torque(readings, stamp, self.frame_id, self.model.joint.name)
             )
 
     def _publish(self, mu: MuscleIO, r: Reading, stamp) -> None:
@@ -355,10 +404,10 @@ class ThickWrapNode(Node):
             msg = conversion.to_contour(stamp, self.frame_id, mu.cfg.name, c)
             mu.contour_pub.publish(msg)
             header = msg.header
-            scene.append((k, msg, mu.cfg.joint_centre, smp.pose.i, smp.moment_arm))
+            scene.append((k, msg, mu.cfg.joint.centre, smp.pose.i, smp.moment_arm))
             if self.rerun is not None:
                 t = stamp.sec + 1e-9 * stamp.nanosec
-                self.rerun.contour(mu.cfg.name, t, c, mu.cfg.joint_centre, smp.pose.i)
+                self.rerun.contour(mu.cfg.name, t, c, mu.cfg.joint.centre, smp.pose.i)
         if scene:
             bone = next(iter(self.muscles.values())).channel.model.surface
             self.markers_pub.publish(conversion.to_markers(header, bone_outline(bone), scene))

@@ -15,7 +15,7 @@ API for the node::
 - ``path``: the file to write (already resolved, see :mod:`thickwrap_ros.recording`); an
   existing file is never touched, the writer picks ``<stem>_1.rrd``, ... instead.
   ``log.path`` is the file actually written first, ``log.paths`` every file so far.
-- ``configs``: the ``MuscleConfig`` of every muscle (``thickwrap_ros.config``), in order;
+- ``configs``: the ``model_file.MuscleSpec`` of every muscle, in order;
   each gets its colour from :data:`COLOURS`.
 - ``curves``: ``{muscle: characteristic.Curves}`` for the moment-arm-against-angle view;
   ``None`` computes them here (:func:`thickwrap_ros.characteristic.characteristic_curves`,
@@ -60,6 +60,7 @@ Entities (timeline ``stamp``, the input stamps):
 from __future__ import annotations
 
 import collections
+import math
 import operator
 import os
 import pickle
@@ -115,13 +116,13 @@ def header(path: str, configs, curves: dict, connect: str, max_size: int,
             'name': cfg.name,
             'colour': list(COLOURS[k % len(COLOURS)]),
             'origin': [float(v) for v in cfg.origin],
-            'joint_centre': [float(v) for v in cfg.joint_centre],
-            'joint_to_insertion': float(cfg.joint_to_insertion),
-            'a1': float(cfg.a1),
-            'a2': float(cfg.a2),
-            'bmax': float(cfg.bmax),
-            'min_angle': float(cfg.min_angle),
-            'max_angle': float(cfg.max_angle),
+            'joint_centre': [float(v) for v in cfg.joint.centre],
+            'joint_to_insertion': math.hypot(cfg.insertion_distance, cfg.insertion_offset),
+            'a1': float(cfg.surface.a1),
+            'a2': float(cfg.surface.a2),
+            'bmax': float(cfg.profile.max_half_thickness()),
+            'min_angle': float(cfg.joint.min_angle),
+            'max_angle': float(cfg.joint.max_angle),
             'curves': None if c is None else {
                 key: np.ascontiguousarray(getattr(c, key), dtype='<f8').tobytes()
                 for key in ('theta', 'moment_arm', 'line_of_action', 'thin_string')

@@ -65,7 +65,7 @@ def abduction_samples(
         if r.ok and tk >= next_contour:
             next_contour += 1.0 / contour_rate_hz
             pose = r.sample.pose
-            contours.append((r.t, channel.model.contour(pose), tuple(cfg.joint_centre),
+            contours.append((r.t, channel.model.contour(pose), tuple(cfg.joint.centre),
                              tuple(pose.i)))
     return Movement(samples, contours, n * dt)
 
