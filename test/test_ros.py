@@ -158,10 +158,7 @@ def test_runtime_parameter_changes_are_validated(ros):
     assert res.successful, res.reason
     after = ros['send'](0.5, sec=401)
     assert after.status == MuscleState.OK and after.length != pytest.approx(before, abs=1e-6)
-    thin = load_muscles()[0]
-    import dataclasses
-
-    ref = Tracker(dataclasses.replace(thin, bmax=0.02).model()).update(0.5)
+    ref = Tracker(load_muscles()[0].with_values(bmax=0.02).model()).update(0.5)
     assert after.length == pytest.approx(ref.pose.length, rel=1e-12)
 
 
