@@ -22,9 +22,7 @@ import os
 import yaml
 
 from .model_file import check_solvable, from_parameters, KEYS, ModelFile, MuscleSpec
-from .spec import coerce, ConfigError, Spec
-
-__all__ = ['coerce', 'ConfigError', 'Spec']
+from .spec import coerce, ConfigError, Spec  # noqa: F401 - the table's users import them here
 
 NODE_NAME = 'thickwrap_node'
 SOURCE_NAME = 'abduction_source'
