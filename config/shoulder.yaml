@@ -13,7 +13,11 @@
 # Geometry fitted with python -m thickwrap_ros fit to config/targets/mobl41_delt2.csv and
 # mobl41_supsp.csv (the head and J fitted once for both, then each muscle with
 # --free origin,insertion_distance,insertion_offset,b0,bmax,l0,nu; thickness bounds from
-# ultrasound, see thickwrap_ros/fit.py). Hill parameters unscaled from MoBL-ARMS 4.1:
+# ultrasound, see thickwrap_ros/fit.py). The joint fit of both muscles at once (shared head
+# and J, anatomical attachment boxes) does not move this geometry: the supraspinatus lies
+# on the edge where its free segment vanishes at 0 deg, and the deltoid's insertion
+# offset (3 cm medial of the humeral axis) lies outside the anatomical box; fit.py says why.
+# Hill parameters unscaled from MoBL-ARMS 4.1:
 # DELT2 1103.5 N, l_opt 0.1078 m, l_TS 0.1095 m, pennation 15 deg; SUPSP 499.2 N, 0.0682 m,
 # 0.0395 m, 7 deg; v_max 10 l_opt/s; activation 15 ms, deactivation 60 ms (De Groote 2016).
 #

@@ -1,45 +1,57 @@
 """
-Calibration: fit a muscle's geometry to a target moment-arm (and length) table.
+Calibration: fit muscle geometry, and the joint and surface they share, to target tables.
 
-``python -m thickwrap_ros fit --config base.yaml --muscle NAME --target target.csv
---free origin,insertion_distance,insertion_offset,l0,bmax --out fitted.yaml``
+``python -m thickwrap_ros fit --config base.yaml --muscle A --target a.csv --muscle B
+--target b.csv --free joint.centre,humeral_head.a1,humeral_head.a2,origin,l0,bmax --out
+fitted.yaml`` (``--muscle all`` takes every muscle of the file, one ``--target`` each, in
+the file's order).
 
 - The target is a CSV with columns ``angle_deg,moment_arm_m`` and optionally ``length_m``
   (``config/targets/``). The moment arm fitted is r = -dl/dtheta, the velocity-level arm of
   the node (``Pose.dlength_dp``): that is what OpenSim's ``computeMomentArm`` and cadaver
   tendon-excursion studies report.
-- ``--free`` takes the muscle's keys of the model-file schema (``model_file.KEYS``); a point
-  key (``origin``) frees both coordinates. The joint and the surfaces are shared by all
-  muscles and stay fixed.
+- ``--free`` takes keys of the model-file schema (``model_file.KEYS``); a point key
+  (``origin``, ``joint.centre``) frees both coordinates. A bare muscle key is freed for
+  every fitted muscle, ``NAME.key`` for that one. ``joint.centre`` and the surface's
+  fields (``humeral_head.a1``) are shared: one parameter, pulled by every fitted muscle,
+  taken by every muscle of the file (``Problem``).
 - The solver is ``scipy.optimize.least_squares`` (trust-region reflective) with bounds.
-  The residuals are (r - r_target)/1 mm and (l - l_target)/2 mm, the goals of the shoulder
-  preset, so a cost below the number of angles means both goals are met on average.
-- One residual evaluation is one sweep: a ``Tracker`` warm-started from angle to angle
-  over the sorted grid, as the node runs. A geometry the model cannot represent (an end
-  inside the surface, a failed solve) gives a large constant residual, which the trust
-  region rejects.
+  Each muscle's residuals are (r - r_target)/1 mm and (l - l_target)/2 mm, the goals of
+  the shoulder preset, stacked over the muscles, so 1 mm of arm and 2 mm of length weigh
+  the same in every muscle. The Jacobian is one-sided differences taken toward the side
+  where the model solves.
+- One residual evaluation is one sweep per muscle: a ``Tracker`` warm-started from angle
+  to angle over the sorted grid, as the node runs. A geometry the model cannot represent
+  (an end inside the surface, a failed solve) gives a large constant residual, which the
+  trust region rejects.
 
 The bounds keep the geometry anatomical (``bounds_for`` documents each and its source):
-the origin stays outside the surface, the insertion on the bone, the thickness within the
-range imaging reports for the muscle.
+attachment boxes by muscle (``ATTACHMENTS``), the origin outside the surface (the loader),
+thickness within the range imaging reports (``IMAGING``), the head's radius and J.
 
 What the shoulder preset (``config/shoulder.yaml``) shows about the planar model:
 
-- MoBL-ARMS' shoulder_elv moves the clavicle and scapula with the humerus (scapulohumeral
-  rhythm); here O, J and the head are fixed, so the origin cannot follow the acromion up.
-- The middle deltoid's arm rises from 23.5 mm at 0 deg to 30 mm at 40 deg. A thick strand
-  that clears a head centred near J has an arm of at least the head's radius plus its
-  half-thickness, so the low arm at 0 deg needs the strand close to J, and the rise needs
-  it to leave the head. Inside the bounds the fit reaches 1.8 mm RMS (length 0.5 mm); with
-  the origin 2 mm above the head and a strain of 200 % (which thins the strand to nothing
-  by Eq. 6.54) it reaches 0.8 mm, which is not anatomical.
-- One shared head serves both muscles, but the deltoid lies over the rotator cuff: the
-  supraspinatus' 21 mm arm at 0 deg asks for a head of about 16-18 mm from J, the
-  deltoid's plateau of 29-30 mm for a larger one. The compromise leaves the supraspinatus
-  at 4.8 mm RMS (length 9.5 mm), its optimum on the edge where the free segment B -> I
-  vanishes with the arm hanging (the tendon wrapped up to the insertion, which the model
-  does not represent past that point). Its sign change, near 102 deg, comes from the free
-  strand's line crossing J.
+- The supraspinatus' optimum lies on an edge of what the model represents: the free
+  segment B -> I vanishing with the arm hanging, the tendon lying on the head up to its
+  insertion on the greater tubercle, which the model (wrapped arc A -> B, then a free
+  segment to I) has no pose for. From every start tried the fit walks onto that edge;
+  there the trust region's steps that would slide along it fail and the fit stops
+  (``xtol``) where it is. So the joint fit does not move the preset, and does not
+  reproduce it from a nudged start.
+- Even off that edge the supraspinatus table cannot be followed by a fixed origin. A
+  free strand from an insertion at |JI| from J to an origin at D has an arm of at most
+  about |JI| and a slope of about |JI| D / (D - |JI|) per radian where it crosses J; the
+  table has 21.4 mm at 0 deg and about 15 mm/rad at its sign change (103 deg), a ratio
+  of 0.7 /rad against the at least 1 /rad of a rigid rotation, and wrapped over a head
+  centred near J the arm is nearly constant (the head's radius plus b). The ratio is that
+  of a glenohumeral rotation of about 0.6-0.7 of the elevation: MoBL-ARMS' shoulder_elv
+  also turns the scapula, which carries O and the glenoid (scapulohumeral rhythm), while
+  here O, J and the head are fixed.
+- The middle deltoid alone, with its insertion on the lateral shaft and the head free,
+  reaches 1.2 mm arm RMS (length 0.24 mm); the head it wants (J 4 mm below the head's
+  centre) leaves the supraspinatus without a pose at 0 deg or at 8 mm arm RMS, so the
+  shared head costs the pair. The preset's deltoid insertion (3 cm medial of the axis)
+  lies outside the anatomical box; it is the better pair by every measured figure.
 """
 
 from __future__ import annotations
@@ -64,6 +76,8 @@ ARM_SCALE = 1e-3
 LENGTH_SCALE = 2e-3
 #: Residual of a geometry the model cannot represent, per entry.
 PENALTY = 1e3
+#: Finite-difference step of the Jacobian, as a fraction of each parameter's bound range.
+DIFF_STEP = 1e-6
 #: The tracker warm-starts over steps up to this size (the tables are 10 degrees apart).
 MAX_JUMP = math.radians(15.0)
 GEOMETRY_KEYS = (
@@ -123,20 +137,87 @@ IMAGING = {
 }
 
 
+#: Where the attachments lie, by muscle (matched in the muscle's name), in the frame of the
+#: model file: the humeral head centred at the origin, +y cranial, -x lateral with the arm
+#: hanging. A point key has one Bound per coordinate.
+ATTACHMENTS = {
+    'middle_deltoid': {
+        'origin': (
+            Bound(
+                -0.035,
+                0.0,
+                'lateral border of the acromion: lateral of the head centre, up to the '
+                "acromion's overhang past the head (head radius 19-28 mm, Iannotti et al. 1992)",
+            ),
+            Bound(
+                0.015,
+                0.045,
+                'the acromion lies cranial of the head by the acromiohumeral interval, 7-14 mm '
+                '(Petersson and Redlund-Johnell 1984, Acta Orthop Scand 55(1):57-58), over a '
+                'head of 19-28 mm radius; the box takes in the planar projection of an origin '
+                'about 3 cm long',
+            ),
+        ),
+        'insertion_distance': Bound(
+            0.09,
+            0.20,
+            'deltoid tuberosity: on the lateral shaft, a third to a half of the way down a '
+            'humerus of 30-33 cm from the head centre',
+        ),
+        'insertion_offset': Bound(
+            -0.02,
+            0.005,
+            'deltoid tuberosity on the lateral surface of the shaft (shaft radius about '
+            '1-1.5 cm), i.e. lateral of the humeral axis (o < 0)',
+        ),
+    },
+    'supraspinatus': {
+        'origin': (
+            Bound(
+                0.05,
+                0.12,
+                'supraspinous fossa: medial of the glenoid, from the scapular notch (3-4 cm '
+                'medial of the glenoid rim) to the medial border (about 10 cm), the rim about '
+                '2.5 cm medial of the head centre',
+            ),
+            Bound(
+                0.02,
+                0.07,
+                'supraspinous fossa: cranial of the head centre, the muscle passing under the '
+                'acromion (acromiohumeral interval 7-14 mm, Petersson and Redlund-Johnell 1984)',
+            ),
+        ),
+        'insertion_distance': Bound(
+            -0.03,
+            0.0,
+            'superior facet of the greater tubercle: cranial of the head centre along the '
+            'humeral axis, within the head radius and the tubercle (about 3 cm)',
+        ),
+        'insertion_offset': Bound(
+            -0.03,
+            0.0,
+            'superior facet of the greater tubercle: lateral of the humeral axis (o < 0), '
+            'within the head radius and the tubercle (about 3 cm)',
+        ),
+    },
+}
+
+
 def bounds_for(spec: mf.MuscleSpec, key: str, rest_length: float | None = None) -> list[Bound]:
     """
     Bounds of one free key (two for a point), each with its reason.
 
-    - origin: each coordinate within 2 cm of the start value, which places it (a planar
-      projection of an attachment area several cm wide); the loader refuses an origin
-      inside the surface, so a trial point there is rejected.
-    - insertion_distance: within 3 cm of the start value (the attachment's extent along the
-      humerus); insertion_offset: within 3 cm of the humeral axis (humeral shaft radius about
-      1.2 cm; the greater tubercle lies up to about 2.5-3 cm from the head centre's axis).
+    - origin, insertion_distance, insertion_offset: the anatomical box of ``ATTACHMENTS``
+      when the muscle's name contains one of its keys; else the origin within 2 cm of the
+      start value, the insertion within 3 cm of it (distance) and of the humeral axis
+      (offset). The loader refuses an end inside the surface, so such a trial point is
+      rejected whatever the box.
     - thickness (b0, bmax, b, b_e): the imaging range of ``IMAGING`` when the muscle's name
       contains one of its keys, else 0 to twice the start value.
-    - joint.centre (shared by every muscle): within 1 cm of the start, the head centre;
-      the surface's radius, a1, a2 (shared): 18 to 30 mm, the humeral head's radius of
+    - joint.centre (shared by every muscle): within 1 cm of the head's centre (the frame's
+      origin); the glenohumeral centre of rotation stays within a few mm of the head's
+      geometric centre (Poppen and Walker 1976, J Bone Joint Surg Am 58(2):195-200).
+    - the surface's radius, a1, a2 (shared): 18 to 30 mm, the humeral head's radius of
       curvature with the rotator cuff over it.
     - nu: 0 to 0.5, the model's range (0.5: incompressible, Eq. 6.54).
     - l0: 0.9 to 1.1 times the target length with the arm hanging (``rest_length``), where
@@ -148,10 +229,9 @@ def bounds_for(spec: mf.MuscleSpec, key: str, rest_length: float | None = None) 
     ``fit --bound key=low:high`` replaces any of these.
     """
     if key == 'joint.centre':
-        return [
-            Bound(c - 0.01, c + 0.01, 'joint centre within 1 cm of the start (head centre)')
-            for c in spec.joint.centre
-        ]
+        why = ('within 1 cm of the head centre: the centre of rotation stays within a few mm '
+               'of it (Poppen and Walker 1976)')
+        return [Bound(-0.01, 0.01, why), Bound(-0.01, 0.01, why)]
     if key.startswith(spec.surface.name + '.'):
         field = key.split('.', 1)[1]
         return [
@@ -164,6 +244,10 @@ def bounds_for(spec: mf.MuscleSpec, key: str, rest_length: float | None = None) 
         ]
     block = spec.block()
     v = block[key]
+    for pattern, table in ATTACHMENTS.items():
+        if pattern in spec.name and key in table:
+            b = table[key]
+            return list(b) if key == 'origin' else [b]
     if key == 'origin':
         why = 'within 2 cm of the start; outside the surface'
         return [Bound(c - 0.02, c + 0.02, why) for c in v]
@@ -274,91 +358,174 @@ def _row(smp) -> tuple:
     return (smp.moment_arm, p.length, smp.line_of_action_moment_arm, p.in_contact)
 
 
+class Param(NamedTuple):
+    """One free scalar: a key of a muscle, of the joint or of a surface (a point's coordinate)."""
+
+    owner: str  # muscle name, 'joint' or a surface name
+    key: str
+    index: int | None  # coordinate of a point key, else None
+    bound: Bound
+
+    @property
+    def name(self) -> str:
+        """Full ROS parameter name, with [k] for a coordinate: 'middle_deltoid.origin[1]'."""
+        base = f'{self.owner}.{self.key}'
+        return base if self.index is None else f'{base}[{self.index}]'
+
+
+def _muscle_params(spec: mf.MuscleSpec, key: str, rest_length: float | None) -> list[Param]:
+    block = spec.block()
+    if key not in block:
+        raise mf.ModelFileError(
+            f'--free: {key!r} is not a key of {spec.name} '
+            f'(its keys: {", ".join(k for k in block if k in GEOMETRY_KEYS)})'
+        )
+    if key not in GEOMETRY_KEYS:
+        raise mf.ModelFileError(f'--free: {spec.name}.{key} is not a geometry key')
+    bs = bounds_for(spec, key, rest_length)
+    if key == 'origin':
+        return [Param(spec.name, key, k, b) for k, b in enumerate(bs)]
+    return [Param(spec.name, key, None, bs[0])]
+
+
 @dataclass(frozen=True)
 class Problem:
-    """The free parameters of one muscle: names, start vector, bounds."""
+    """
+    The free parameters of a fit of one or several muscles of a model file.
 
-    spec: mf.MuscleSpec
-    keys: tuple  # model-file keys, as given to --free
-    names: tuple  # one per parameter ('origin[0]', 'l0', ...)
-    bounds: tuple  # Bound per parameter
+    Keys of the joint (``joint.centre``) and of a surface (``humeral_head.a1``) are shared:
+    they are one parameter however many fitted muscles use them, and every muscle of the
+    file takes the new value (it is checked again, so an origin left inside a grown surface
+    is refused). A muscle key given bare (``origin``) is freed for every fitted muscle, a
+    qualified one (``supraspinatus.origin``) for that muscle alone.
+    """
+
+    model: mf.ModelFile
+    muscles: tuple  # names of the fitted muscles, in the order given
+    params: tuple  # Param, one per free scalar
+
+    @property
+    def names(self) -> tuple:
+        return tuple(p.name for p in self.params)
+
+    @property
+    def bounds(self) -> tuple:
+        return tuple(p.bound for p in self.params)
 
     @classmethod
     def make(
-        cls, spec: mf.MuscleSpec, free, rest_length: float | None = None, overrides=None
+        cls, model: mf.ModelFile, muscles, free, rest_lengths=None, overrides=None
     ) -> 'Problem':
-        """Free keys, their start values and bounds; ``overrides``: name -> (low, high)."""
-        overrides = dict(overrides or {})
-        block = spec.block()
-        names, bounds = [], []
-        shared = {'joint.centre'} | {
-            f'{spec.surface.name}.{k}' for k in spec.surface.block() if k != 'shape'
-        }
-        for key in free:
-            if key in shared:
-                bs = bounds_for(spec, key)
-                names += [f'{key}[{k}]' for k in range(len(bs))] if len(bs) > 1 else [key]
-                bounds += bs
-                continue
-            if key not in block:
-                raise mf.ModelFileError(
-                    f'--free: {key!r} is not a key of {spec.name} '
-                    f'(its keys: {", ".join(k for k in block if k in GEOMETRY_KEYS)})'
-                )
-            if key not in GEOMETRY_KEYS:
-                raise mf.ModelFileError(f'--free: {spec.name}.{key} is not a geometry key')
-            bs = bounds_for(spec, key, rest_length)
-            names += [f'{key}[{k}]' for k in range(2)] if key == 'origin' else [key]
-            bounds += bs
+        """
+        Resolve the free keys and their bounds.
+
+        ``rest_lengths``: muscle name -> target length with the arm hanging (for l0);
+        ``overrides``: parameter name -> (low, high). With one fitted muscle a bare name
+        (``origin[1]``) is taken as that muscle's.
+        """
+        muscles = tuple(muscles)
+        if not muscles:
+            raise mf.ModelFileError('--muscle: no muscle to fit')
+        if len(set(muscles)) != len(muscles):
+            raise mf.ModelFileError(f'--muscle lists a muscle twice: {", ".join(muscles)}')
+        specs = {n: model.muscle(n) for n in muscles}
+        rest_lengths = dict(rest_lengths or {})
+        surfaces = {s.name: s for s in model.surfaces}
+        params = []
+        for item in free:
+            owner, _, key = item.rpartition('.')
+            if owner == 'joint':
+                if key != 'centre':
+                    raise mf.ModelFileError(f'--free: {item} cannot be fitted (joint.centre can)')
+                bs = bounds_for(specs[muscles[0]], item)
+                params += [Param('joint', 'centre', k, b) for k, b in enumerate(bs)]
+            elif owner in surfaces:
+                fields = [k for k in surfaces[owner].block() if k != 'shape']
+                if key not in fields:
+                    raise mf.ModelFileError(
+                        f'--free: {item}: {owner} has the fields {", ".join(fields)}'
+                    )
+                users = [s for s in specs.values() if s.surface.name == owner]
+                if not users:
+                    raise mf.ModelFileError(f'--free: {item}: no fitted muscle wraps over {owner}')
+                params.append(Param(owner, key, None, bounds_for(users[0], item)[0]))
+            elif owner:
+                if owner not in specs:
+                    raise mf.ModelFileError(
+                        f'--free: {item}: {owner!r} is not a fitted muscle, the joint or a '
+                        f'surface (fitted: {", ".join(muscles)})'
+                    )
+                params += _muscle_params(specs[owner], key, rest_lengths.get(owner))
+            else:
+                for n in muscles:
+                    params += _muscle_params(specs[n], key, rest_lengths.get(n))
+        names = [p.name for p in params]
         if len(set(names)) != len(names):
             raise mf.ModelFileError('--free lists a key twice')
-        for name, (lo, hi) in overrides.items():
-            if name not in names:
+        for name, (lo, hi) in dict(overrides or {}).items():
+            full = name if name in names or len(muscles) > 1 else f'{muscles[0]}.{name}'
+            if full not in names:
                 raise mf.ModelFileError(
                     f'--bound {name}: not a free parameter ({", ".join(names)})'
                 )
             if not lo < hi:
                 raise mf.ModelFileError(f'--bound {name}: low must be < high')
-            bounds[names.index(name)] = Bound(lo, hi, 'set with --bound')
-        return cls(spec, tuple(free), tuple(names), tuple(bounds))
+            k = names.index(full)
+            params[k] = params[k]._replace(bound=Bound(lo, hi, 'set with --bound'))
+        return cls(model, muscles, tuple(params))
 
-    def _values(self, spec: mf.MuscleSpec) -> dict:
-        out = dict(spec.block())
-        out['joint.centre'] = spec.joint.centre
-        out.update({f'{spec.surface.name}.{k}': v for k, v in spec.surface.block().items()})
-        return out
+    def _value(self, model: mf.ModelFile, p: Param) -> float:
+        if p.owner == 'joint':
+            return float(model.joint.centre[p.index])
+        for s in model.surfaces:
+            if s.name == p.owner:
+                return float(s.block()[p.key])
+        v = model.muscle(p.owner).block()[p.key]
+        return float(v[p.index] if p.index is not None else v)
 
     def start(self) -> np.ndarray:
-        values = self._values(self.spec)
-        x = []
-        for key in self.keys:
-            v = values[key]
-            x += list(v) if isinstance(v, (tuple, list)) else [v]
-        return np.array(x, dtype=float)
+        """Return the free values of the model file the problem was made from."""
+        return np.array([self._value(self.model, p) for p in self.params], dtype=float)
 
-    def spec_at(self, x) -> mf.MuscleSpec:
-        values, k = {}, 0
-        for key in self.keys:
-            v = self._values(self.spec)[key]
-            if isinstance(v, (tuple, list)):
-                values[key] = tuple(float(c) for c in x[k:k + len(v)])
-                k += len(v)
+    def values_of(self, model: mf.ModelFile) -> np.ndarray:
+        """Return the free values as they are in another model file (e.g. a fitted one)."""
+        return np.array([self._value(model, p) for p in self.params], dtype=float)
+
+    def model_at(self, x) -> mf.ModelFile:
+        """Return the model file with the free values x; every muscle is checked again."""
+        joint = self.model.joint
+        centre = list(joint.centre)
+        surf = {s.name: s.block() for s in self.model.surfaces}
+        own = {n: {} for n in self.muscles}
+        for p, v in zip(self.params, x):
+            v = float(v)
+            if p.owner == 'joint':
+                centre[p.index] = v
+            elif p.owner in surf:
+                surf[p.owner][p.key] = v
+            elif p.index is not None:
+                pt = list(own[p.owner].get(p.key, self.model.muscle(p.owner).block()[p.key]))
+                pt[p.index] = v
+                own[p.owner][p.key] = tuple(pt)
             else:
-                values[key] = float(x[k])
-                k += 1
-        spec = self.spec
-        if 'joint.centre' in values:
-            spec = replace(spec, joint=replace(spec.joint, centre=values.pop('joint.centre')))
-        surf = {
-            key.split('.', 1)[1]: values.pop(key)
-            for key in list(values)
-            if key.startswith(spec.surface.name + '.')
-        }
-        if surf:
-            if spec.surface.shape == 'circle':
-                surf = {'a1': surf['radius'], 'a2': surf['radius']}
-            spec = replace(spec, surface=replace(spec.surface, **surf))
-        return spec.with_values(**values)
+                own[p.owner][p.key] = v
+        joint = replace(joint, centre=tuple(centre))
+        surfaces = {}
+        for s in self.model.surfaces:
+            b = surf[s.name]
+            a1, a2 = (b['radius'], b['radius']) if s.shape == 'circle' else (b['a1'], b['a2'])
+            surfaces[s.name] = replace(s, a1=a1, a2=a2)
+        muscles = tuple(
+            replace(m, joint=joint, surface=surfaces[m.surface.name]).with_values(
+                **own.get(m.name, {})
+            )
+            for m in self.model.muscles
+        )
+        return mf.ModelFile(joint, tuple(surfaces.values()), muscles)
+
+    def spec_at(self, x, name: str | None = None) -> mf.MuscleSpec:
+        """Return one fitted muscle (default: the first) with the free values x."""
+        return self.model_at(x).muscle(name or self.muscles[0])
 
 
 def residuals(spec: mf.MuscleSpec, target: Target, integrator: str = 'auto') -> np.ndarray:
@@ -371,13 +538,118 @@ def residuals(spec: mf.MuscleSpec, target: Target, integrator: str = 'auto') -> 
 
 
 class FitResult(NamedTuple):
-    spec: mf.MuscleSpec
+    model: mf.ModelFile  # the whole file with the fitted values
+    muscles: tuple  # fitted muscle names, in the order of the targets
     x: np.ndarray
     names: tuple
     bounds: tuple
-    sweep: Sweep
+    sweeps: tuple  # Sweep per fitted muscle at its target angles
     evaluations: int
     message: str
+
+    @property
+    def spec(self) -> mf.MuscleSpec:
+        """Return the first fitted muscle (the only one of a single-muscle fit)."""
+        return self.model.muscle(self.muscles[0])
+
+    @property
+    def sweep(self) -> Sweep:
+        return self.sweeps[0]
+
+
+def _n_residuals(target: Target) -> int:
+    return len(target.angle) * (1 if target.length is None else 2)
+
+
+def fit_model(
+    model: mf.ModelFile,
+    targets: dict,
+    free,
+    integrator: str = 'auto',
+    max_nfev: int | None = None,
+    x0=None,
+    overrides=None,
+) -> FitResult:
+    """
+    Fit the free keys of several muscles at once, their residuals stacked.
+
+    ``targets``: muscle name -> Target. Each muscle contributes its arm and length errors
+    over ARM_SCALE and LENGTH_SCALE (``residuals``), so a shared key (the head, J) is
+    pulled by every muscle that uses it, with 1 mm of arm and 2 mm of length weighing
+    the same whichever muscle they belong to.
+    """
+    names = tuple(targets)
+    rest = {n: None if t.length is None else float(t.length[0]) for n, t in targets.items()}
+    prob = Problem.make(model, names, free, rest, overrides)
+    n_res = sum(_n_residuals(t) for t in targets.values())
+    lo = np.array([b.low for b in prob.bounds])
+    hi = np.array([b.high for b in prob.bounds])
+    start = prob.start() if x0 is None else np.asarray(x0, float)
+    start = np.clip(start, lo, hi)
+
+    last = {}
+
+    def fun(x):
+        key = x.tobytes()
+        if key in last:
+            return last[key]
+        try:
+            m = prob.model_at(x)
+            out = np.concatenate(
+                [residuals(m.muscle(n), targets[n], integrator) for n in names]
+            )
+        except (mf.ModelFileError, SolveError, ArithmeticError, ValueError):
+            out = np.full(n_res, PENALTY)
+        if not np.all(np.isfinite(out)):
+            out = np.full(n_res, PENALTY)
+        last.clear()
+        last[key] = out
+        return out
+
+    if not np.all(fun(start) < PENALTY):
+        raise mf.ModelFileError(
+            f'{", ".join(names)}: the start geometry does not solve over the target'
+        )
+    steps = DIFF_STEP * (hi - lo)
+
+    def jac(x):
+        # One-sided differences, each taken toward the side where the model solves and
+        # the bounds allow: an optimum often lies against the edge of what the model can
+        # represent (the free segment B -> I vanishing), where a step across fails.
+        f0 = fun(x)
+        out = np.empty((len(f0), len(x)))
+        for k in range(len(x)):
+            for h in (steps[k], -steps[k]) if x[k] + steps[k] <= hi[k] else (-steps[k],):
+                xk = x.copy()
+                xk[k] += h
+                fk = fun(xk)
+                if np.all(fk < PENALTY):
+                    break
+            out[:, k] = (fk - f0) / h
+        return out
+
+    res = least_squares(
+        fun,
+        start,
+        jac=jac,
+        bounds=(lo, hi),
+        x_scale=np.maximum(hi - lo, 1e-6) * 0.1,
+        xtol=1e-12,
+        ftol=1e-12,
+        gtol=1e-12,
+        max_nfev=max_nfev,
+    )
+    fitted = prob.model_at(res.x)
+    return FitResult(
+        fitted,
+        names,
+        res.x,
+        prob.names,
+        prob.bounds,
+        tuple(sweep(fitted.muscle(n), targets[n].angle, integrator=integrator) for n in names),
+        int(res.nfev),
+        str(res.message),
+    )
 
 
 def fit(
@@ -389,45 +661,9 @@ def fit(
     x0=None,
     overrides=None,
 ) -> FitResult:
-    """Least-squares fit of the free keys of one muscle to the target (``least_squares``)."""
-    rest = None if target.length is None else float(target.length[0])
-    prob = Problem.make(spec, free, rest, overrides)
-    n_res = len(target.angle) * (1 if target.length is None else 2)
-    lo = np.array([b.low for b in prob.bounds])
-    hi = np.array([b.high for b in prob.bounds])
-    start = prob.start() if x0 is None else np.asarray(x0, float)
-    start = np.clip(start, lo, hi)
-
-    def fun(x):
-        try:
-            out = residuals(prob.spec_at(x), target, integrator)
-        except (mf.ModelFileError, SolveError, ArithmeticError, ValueError):
-            return np.full(n_res, PENALTY)
-        return out if np.all(np.isfinite(out)) else np.full(n_res, PENALTY)
-
-    if not np.all(fun(start) < PENALTY):
-        raise mf.ModelFileError(f'{spec.name}: the start geometry does not solve over the target')
-    res = least_squares(
-        fun,
-        start,
-        bounds=(lo, hi),
-        x_scale=np.maximum(hi - lo, 1e-6) * 0.1,
-        diff_step=1e-7,
-        xtol=1e-12,
-        ftol=1e-12,
-        gtol=1e-12,
-        max_nfev=max_nfev,
-    )
-    fitted = prob.spec_at(res.x)
-    return FitResult(
-        fitted,
-        res.x,
-        prob.names,
-        prob.bounds,
-        sweep(fitted, target.angle, integrator=integrator),
-        int(res.nfev),
-        str(res.message),
-    )
+    """Least-squares fit of the free keys of one muscle to the target (``fit_model``)."""
+    model = mf.ModelFile(spec.joint, (spec.surface,), (spec,))
+    return fit_model(model, {spec.name: target}, free, integrator, max_nfev, x0, overrides)
 
 
 class Errors(NamedTuple):
@@ -495,34 +731,69 @@ def plot(path: str, spec: mf.MuscleSpec, target: Target, title: str = '') -> Non
     plt.close(fig)
 
 
-def report(result: FitResult, target: Target) -> str:
-    """Text: the fitted values with their bounds, and the errors per quantity."""
-    e = errors(result.sweep, target)
-    lines = [f'fit of {result.spec.name}: {result.evaluations} sweeps, {result.message}']
+def report(result: FitResult, targets: dict) -> str:
+    """Text: the fitted values with their bounds, and the errors per muscle and quantity."""
+    lines = [
+        f'fit of {", ".join(result.muscles)}: {result.evaluations} sweeps, {result.message}'
+    ]
     for name, v, b in zip(result.names, result.x, result.bounds):
         at = ' (at bound)' if min(v - b.low, b.high - v) <= 1e-9 * max(1.0, abs(v)) else ''
-        lines.append(f'  {name:20s} {v:12.6g}  in [{b.low:.6g}, {b.high:.6g}]{at}: {b.source}')
-    lines.append(
-        f'  moment arm -dl/dtheta: RMS {1e3 * e.arm_rms:.3f} mm, max {1e3 * e.arm_max:.3f} mm'
-    )
-    if target.length is not None:
+        lines.append(f'  {name:36s} {v:12.6g}  in [{b.low:.6g}, {b.high:.6g}]{at}: {b.source}')
+    for name, s in zip(result.muscles, result.sweeps):
+        target = targets[name]
+        e = errors(s, target)
+        spec = result.model.muscle(name)
+        passive = passive_at_rest(spec)
+        lo, hi = (math.degrees(target.angle[k]) for k in (0, -1))
+        lines.append(f'  {name}: over {len(target.angle)} angles, {lo:g} to {hi:g} deg')
         lines.append(
-            f'  length:               RMS {1e3 * e.length_rms:.3f} mm, '
-            f'max {1e3 * e.length_max:.3f} mm'
+            f'    moment arm -dl/dtheta: RMS {1e3 * e.arm_rms:.3f} mm, '
+            f'max {1e3 * e.arm_max:.3f} mm'
         )
-    lines.append(
-        f'  passive force, arm hanging (theta = 0), zero excitation: '
-        f'{passive_at_rest(result.spec):.3f} N '
-        f'({100 * passive_at_rest(result.spec) / result.spec.hill.max_isometric_force:.2f} % '
-        'of F_max)'
-    )
+        if target.length is not None:
+            lines.append(
+                f'    length:               RMS {1e3 * e.length_rms:.3f} mm, '
+                f'max {1e3 * e.length_max:.3f} mm'
+            )
+        lines.append(
+            f'    passive force, arm hanging (theta = 0), zero excitation: {passive:.3f} N '
+            f'({100 * passive / spec.hill.max_isometric_force:.2f} % of F_max)'
+        )
     return '\n'.join(lines)
+
+
+def _targets(model: mf.ModelFile, muscles, paths) -> dict:
+    """Pair --muscle with --target: one each, or 'all' with one target per muscle of the file."""
+    muscles = list(muscles)
+    if muscles == ['all']:
+        muscles = list(model.muscle_names)
+    if 'all' in muscles:
+        raise mf.ModelFileError('--muscle all cannot be combined with muscle names')
+    if len(paths) != len(muscles):
+        raise mf.ModelFileError(
+            f'--target: {len(paths)} given for {len(muscles)} muscles '
+            f'({", ".join(muscles)}); give one target per muscle, in the same order'
+        )
+    for n in muscles:
+        model.muscle(n)
+    if len(set(muscles)) != len(muscles):
+        raise mf.ModelFileError(f'--muscle lists a muscle twice: {", ".join(muscles)}')
+    return {n: read_target(p) for n, p in zip(muscles, paths)}
+
+
+def _plot_path(pattern: str | None, out: str, name: str, several: bool) -> str:
+    if pattern is None:
+        stem = os.path.splitext(out)[0]
+        return f'{stem}_{name}.png' if several else f'{stem}.png'
+    if several and '{muscle}' not in pattern:
+        raise mf.ModelFileError('--plot: with several muscles the path needs {muscle}')
+    return pattern.replace('{muscle}', name)
 
 
 def main(args) -> int:
     base = mf.load(args.config)
-    spec = base.muscle(args.muscle)
-    target = read_target(args.target)
+    targets = _targets(base, args.muscle, args.target)
+    paths = dict(zip(targets, args.target))
     free = [k.strip() for k in args.free.split(',') if k.strip()]
     if not free:
         raise mf.ModelFileError('--free needs at least one key')
@@ -534,48 +805,71 @@ def main(args) -> int:
         except ValueError:
             raise mf.ModelFileError(f'--bound {item!r}: expected name=low:high') from None
         overrides[name.strip()] = (lo, hi)
-    result = fit(spec, target, free, max_nfev=args.max_nfev, overrides=overrides)
-    text = report(result, target)
-    fitted = base.with_muscle(result.spec)
+    several = len(targets) > 1
+    pngs = {n: _plot_path(args.plot, args.out, n, several) for n in targets}
+    result = fit_model(base, targets, free, max_nfev=args.max_nfev, overrides=overrides)
+    text = report(result, targets)
     header = (
-        f'{os.path.basename(args.config)} with {spec.name} fitted to '
-        f'{os.path.basename(args.target)} by python -m thickwrap_ros fit\n'
-        + '\n'.join(text.splitlines()[1:])
+        f'{os.path.basename(args.config)} with {", ".join(targets)} fitted to '
+        f'{", ".join(os.path.basename(paths[n]) for n in targets)} by python -m thickwrap_ros '
+        'fit\n' + '\n'.join(text.splitlines()[1:])
     )
     with open(args.out, 'w', encoding='utf-8') as fh:
-        fh.write(mf.dump(fitted, header))
-    png = args.plot or os.path.splitext(args.out)[0] + '.png'
+        fh.write(mf.dump(result.model, header))
+    made = []
     try:
-        plot(png, result.spec, target, f'{spec.name}: target {os.path.basename(args.target)}')
+        for n, png in pngs.items():
+            plot(png, result.model.muscle(n), targets[n],
+                 f'{n}: target {os.path.basename(paths[n])}')
+            made.append(png)
     except ImportError:
-        png = None
+        made = []
     print(text)
-    print(f'\nfitted block ({args.out}):')
-    block = mf.dump(fitted).splitlines()
-    start = block.index(f'    {spec.name}:')
-    stop = start + len(result.spec.block()) + 1
-    print('\n'.join(block[start:stop]))
-    print(f'figure: {png}' if png else 'figure: matplotlib not installed, no PNG', file=sys.stderr)
+    print(f'\nfitted model file ({args.out}):')
+    print(mf.dump(result.model), end='')
+    for png in made:
+        print(f'figure: {png}', file=sys.stderr)
+    if not made:
+        print('figure: matplotlib not installed, no PNG', file=sys.stderr)
     return 0
 
 
 def add_parser(sub) -> None:
     """Register ``fit`` on the subcommand parsers of ``__main__``."""
-    p = sub.add_parser('fit', help='fit a muscle geometry to a moment-arm (and length) table')
+    p = sub.add_parser(
+        'fit', help='fit muscle geometry (and the shared joint and head) to moment-arm tables'
+    )
     p.add_argument('--config', required=True, help='model file (model_file schema)')
-    p.add_argument('--muscle', required=True, help='muscle to fit')
-    p.add_argument('--target', required=True, help='CSV: angle_deg,moment_arm_m[,length_m]')
+    p.add_argument(
+        '--muscle',
+        required=True,
+        action='append',
+        help='muscle to fit; repeat for a joint fit, or "all" for every muscle of the file',
+    )
+    p.add_argument(
+        '--target',
+        required=True,
+        action='append',
+        help='CSV angle_deg,moment_arm_m[,length_m]; one per muscle, in the order of --muscle',
+    )
     p.add_argument(
         '--free',
         required=True,
-        help='comma-separated keys of the muscle block to fit (origin frees x and y)',
+        help='comma-separated keys to fit: muscle keys (origin frees x and y; bare: every '
+        'fitted muscle, NAME.key: that one), joint.centre, SURFACE.a1 / .a2 / .radius',
     )
     p.add_argument('--out', required=True, help='fitted model file (YAML)')
-    p.add_argument('--plot', default=None, help='PNG path (default: --out with .png)')
-    p.add_argument('--max-nfev', type=int, default=None, help='cap on sweeps')
+    p.add_argument(
+        '--plot',
+        default=None,
+        help='PNG path (default: --out with .png, or _MUSCLE.png per muscle); '
+        '{muscle} is replaced by the muscle name',
+    )
+    p.add_argument('--max-nfev', type=int, default=None, help='cap on residual evaluations')
     p.add_argument(
         '--bound',
         action='append',
-        help='replace a bound: name=low:high (name as in the report, e.g. origin[1])',
+        help='replace a bound: name=low:high (name as in the report, e.g. '
+        'supraspinatus.origin[1]; with one muscle, origin[1])',
     )
     p.set_defaults(func=main)
