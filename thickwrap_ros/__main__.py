@@ -7,6 +7,7 @@ bench     speed figures: tracker, cold solve, bead chain, node end to end at 1 k
 chapter4  bead chain vs continuous on the slider-crank of Chapter 4 (--plot PNG)
 params    the parameter tables of thickwrap_node and abduction_source (Markdown)
 fit       fit a muscle's geometry to a moment-arm (and length) table (fit.py)
+target    write such a table from an OpenSim model (osim_target.py; needs opensim)
 process   answer a recording (rosbag2 bag, MCAP or CSV) offline: tables, figures, review
 """
 
@@ -19,6 +20,7 @@ import math
 import sys
 
 from . import fit as fit_cmd
+from . import osim_target
 from .config import ConfigError, load_muscles
 from .model_file import ModelFileError
 
@@ -216,6 +218,7 @@ def main(argv=None) -> int:
     cp.add_argument('--plot', default=None, help='write the pulsating figure (PNG) here')
     cp.set_defaults(func=lambda a: __import__('thickwrap_ros.chapter4', fromlist=['main']).main(a))
     fit_cmd.add_parser(sub)
+    osim_target.add_parser(sub)
     from .analysis import add_parser
 
     add_parser(sub)
