@@ -3,6 +3,14 @@
 set -euo pipefail
 # shellcheck disable=SC1091
 source "$(dirname "$0")/prepare.sh"
+# the optional OpenSim API, for the target command's test (demo.sh does not install it);
+# again only when requirements-opensim.txt or constraints.txt changed since the last install
+if [ ! .venv/.opensim-installed -nt requirements-opensim.txt ] \
+    || [ ! .venv/.opensim-installed -nt constraints.txt ]; then
+  echo "[test] installing opensim (requirements-opensim.txt, pinned by constraints.txt)"
+  python -m pip install -q -c constraints.txt -r requirements-opensim.txt
+  touch .venv/.opensim-installed
+fi
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-71}
 set +e
 python -m pytest -q test "$@"

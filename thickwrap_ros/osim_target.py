@@ -92,7 +92,15 @@ def parse_sets(items) -> dict[str, float]:
 
 
 def import_opensim():
-    """Import and return the ``opensim`` module, or refuse in one line."""
+    """
+    Import and return the ``opensim`` module, or refuse in one line.
+
+    On Linux the package's ``__init__`` (4.6) sets PATH and SIMBODY_HOME and overwrites
+    LD_LIBRARY_PATH with PATH. Every process started afterwards would lose the library path
+    of the ROS install space (its nodes then fail to import their messages), so the
+    environment is put back as it was; opensim's libraries are loaded by then.
+    """
+    saved = dict(os.environ)
     try:
         import opensim
     except ImportError as exc:
@@ -100,6 +108,12 @@ def import_opensim():
             'the opensim package is not installed (pip install -r requirements-opensim.txt)'
             f': {exc}'
         ) from None
+    finally:
+        for key in set(os.environ) - set(saved):
+            del os.environ[key]
+        for key, value in saved.items():
+            if os.environ.get(key) != value:
+                os.environ[key] = value
     return opensim
 
 
@@ -152,12 +166,13 @@ def _to_internal(osim, coord, value: float, field: str) -> float:
 
 
 def compute_target(
-    path: str, muscle: str, coordinate: str, sets: dict[str, float], angles_deg
+    path: str, muscle: str, coordinate: str, sets: dict[str, float], angles_deg, span_deg=None
 ) -> list[TargetRow]:
     """
     Return the target rows of ``muscle`` over ``coordinate`` at ``angles_deg``.
 
-    ``sets`` holds other coordinates ({name: value}, degrees or metres). The model is
+    ``sets`` holds other coordinates ({name: value}, degrees or metres); ``span_deg``, the
+    (start, stop) the user gave, is checked against the coordinate's range. The model is
     assembled at each angle with the swept and set coordinates held, and the moment arm is
     OpenSim's ``computeMomentArm`` (r = -dl/dq, coupled coordinates following), the
     length ``getLength``.
@@ -205,6 +220,9 @@ def compute_target(
         )
     held = {name: _to_internal(osim, coords.get(name), v, f'--set {name}')
             for name, v in sets.items()}
+    if span_deg is not None:
+        for a in span_deg:
+            _to_internal(osim, swept, a, f'--range {span_deg[0]:g} {span_deg[1]:g}')
     grid = [(a, _to_internal(osim, swept, a, '--range')) for a in angles_deg]
     rows = []
     for angle, q in grid:
@@ -263,7 +281,9 @@ def main(args) -> int:
         angles = angle_grid(args.range[0], args.range[1], args.step)
         sets = parse_sets(args.set)
         with _stdout_to_stderr():
-            rows = compute_target(args.osim, args.muscle, args.coordinate, sets, angles)
+            rows = compute_target(
+                args.osim, args.muscle, args.coordinate, sets, angles, tuple(args.range)
+            )
         if args.out:
             with open(args.out, 'w', encoding='utf-8', newline='') as fh:
                 write_table(rows, fh)
