@@ -52,9 +52,12 @@ ROSDEP_KEYS = {
 #: no rosdep key either; it goes here when the code imports it.)
 PIP_ONLY = {
     'mcap': 'mcap',
+    'opensim': 'opensim',
     'pyarrow': 'pyarrow',
     'rerun': 'rerun-sdk',
 }
+#: Optional pip-only modules, each in a requirements file of its own.
+OPTIONAL_REQUIREMENTS = {'opensim': 'requirements-opensim.txt'}
 
 #: package.xml tags that make a key available when the code runs, and when the tests run.
 EXEC_TAGS = ('depend', 'exec_depend')
@@ -237,7 +240,9 @@ def test_pip_only_modules_are_documented_and_required():
     for mod, dist in PIP_ONLY.items():
         assert mod in used, f'{mod} is in PIP_ONLY but nothing imports it'
         assert f'`{dist}`' in section, f'README "Dependencies" does not name `{dist}`'
-        reqs = 'requirements.txt' if mod in runtime_imports else 'requirements-dev.txt'
+        reqs = OPTIONAL_REQUIREMENTS.get(mod) or (
+            'requirements.txt' if mod in runtime_imports else 'requirements-dev.txt'
+        )
         lines = [ln.split('#')[0].strip() for ln in _read(reqs).splitlines()]
         assert any(ln.startswith(dist) for ln in lines), f'{reqs} does not list {dist}'
 
