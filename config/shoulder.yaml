@@ -6,6 +6,8 @@
 # head (wrap ellipse) is centred at the origin; +y is cranial; with the arm hanging, -x is
 # lateral. theta, the node's joint angle, is MoBL's shoulder_elv: the angle of the humeral
 # axis from the downward vertical, positive toward -x (elevation in the abduction plane).
+# The joint is named shoulder_abduction, as in config/deltoid.yaml, so that the same drivers
+# (and abduction_source) drive either preset.
 # MoBL's shoulder_elv also moves the clavicle and scapula (scapulohumeral rhythm); here O, J
 # and the head are fixed, so the geometry below is the planar model that best reproduces
 # MoBL's lengths and moment arms, not a measured anatomy.
@@ -31,7 +33,7 @@
 # The goals are not all met inside anatomical bounds; thickwrap_ros/fit.py says why.
 /**:
   ros__parameters:
-    joint: {name: shoulder_elevation, centre: [-2.3825627948853356e-05, 5.208678148337378e-05], min_angle: 0.0, max_angle: 2.2}
+    joint: {name: shoulder_abduction, centre: [-2.3825627948853356e-05, 5.208678148337378e-05], min_angle: 0.0, max_angle: 2.2}
     surfaces: [humeral_head]
     humeral_head: {shape: ellipse, a1: 0.021046064369765836, a2: 0.018999896319851804}
     muscles: [middle_deltoid, supraspinatus]
