@@ -13,24 +13,30 @@
 # MoBL's lengths and moment arms, not a measured anatomy.
 #
 # Geometry fitted with python -m thickwrap_ros fit to config/targets/mobl41_delt2.csv and
-# mobl41_supsp.csv (the head and J fitted once for both, then each muscle with
-# --free origin,insertion_distance,insertion_offset,b0,bmax,l0,nu; thickness bounds from
-# ultrasound, see thickwrap_ros/fit.py). The joint fit of both muscles at once (shared head
-# and J, anatomical attachment boxes) does not move this geometry: the supraspinatus lies
-# on the edge where its free segment vanishes at 0 deg, and the deltoid's insertion
-# offset (3 cm medial of the humeral axis) lies outside the anatomical box; fit.py says why.
+# mobl41_supsp.csv, the 13 tabulated angles 0-120 deg (thickness bounds from ultrasound and
+# attachment boxes from anatomy, each with its source in thickwrap_ros/fit.py). The head and
+# J were fitted once for both muscles; then each muscle alone on that head with
+#   --free origin,insertion_distance,insertion_offset,b0,bmax,l0,nu
+# The deltoid's fit ends on four anatomical bounds (insertion_offset at the humeral axis, b0,
+# l0, nu) and fit returns to it from a nudged start (test/test_fit.py). The supraspinatus lies
+# on the edge where its free segment B -> I vanishes with the arm hanging (its tendon on the
+# head up to the greater tubercle): the model has no pose past it, and fit stays where it
+# starts. A joint fit of both muscles at once does not move them either.
 # Hill parameters unscaled from MoBL-ARMS 4.1:
 # DELT2 1103.5 N, l_opt 0.1078 m, l_TS 0.1095 m, pennation 15 deg; SUPSP 499.2 N, 0.0682 m,
 # 0.0395 m, 7 deg; v_max 10 l_opt/s; activation 15 ms, deactivation 60 ms (De Groote 2016).
 #
-# Fit at the 13 tabulated angles, 0-120 deg (goal: moment arm RMS <= 1 mm, length RMS <= 2 mm):
-#   middle_deltoid  -dl/dtheta RMS 1.79 mm (max 4.85), length RMS 0.49 mm (max 0.87),
+# Against MoBL-ARMS 4.1 (goal: moment arm RMS <= 1 mm, length RMS <= 2 mm), measured at the
+# 13 tabulated angles / at the 12 midpoints (the model's own values, *_5deg.csv):
+#   middle_deltoid  -dl/dtheta RMS 1.88 / 1.52 mm (max 5.06 / 2.99), length RMS 0.50 / 0.52 mm,
 #                   passive force at rest 0 N (0 % F_max)
-#   supraspinatus   -dl/dtheta RMS 4.79 mm (max 6.88), length RMS 9.49 mm (max 12.6),
+#   supraspinatus   -dl/dtheta RMS 4.79 / 4.75 mm (max 6.88 / 6.88), length RMS 9.49 / 9.56 mm,
 #                   passive force at rest 0.64 N (0.13 % F_max); the moment arm changes sign
-#                   at about 102 deg, where the free strand's line passes through J
-#                   (lift-off from the head near 25 deg), from the geometry, not a clamp.
-# The goals are not all met inside anatomical bounds; thickwrap_ros/fit.py says why.
+#                   at 102.3 deg, where the free strand's line passes through J (lift-off
+#                   from the head near 25 deg), from the geometry, not a clamp.
+# The arm goal is not met. MoBL's arm rises from 23 to 30 mm over 0-35 deg, which a strand
+# wrapped over a head fixed about J cannot do (its arm stays near the head's radius): in
+# MoBL, shoulder_elv also turns the scapula, which carries O, J and the head (see fit.py).
 /**:
   ros__parameters:
     joint: {name: shoulder_abduction, centre: [-2.3825627948853356e-05, 5.208678148337378e-05], min_angle: 0.0, max_angle: 2.2}
@@ -39,13 +45,13 @@
     muscles: [middle_deltoid, supraspinatus]
     middle_deltoid:
       surface: humeral_head
-      origin: [-0.014806295826902677, 0.024506078324879808]
-      insertion_distance: 0.16727138254545676
-      insertion_offset: 0.029999999999999995
+      origin: [-0.011038825905500205, 0.026426381743177397]
+      insertion_distance: 0.16989343240453228
+      insertion_offset: 0.004999999999999999
       profile: deltoid_parabola
       l0: 0.18567000000000003
       b0: 0.003999999999999999
-      bmax: 0.01225640160874265
+      bmax: 0.012314015979399896
       nu: 0.49999999999999994
       max_isometric_force: 1103.5
       optimal_fiber_length: 0.1078
