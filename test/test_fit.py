@@ -189,7 +189,8 @@ def test_fit_reproduces_the_shoulder_preset_deltoid(tmp_path):
     fitted = mf.load(str(out))
     x_fit = np.array(prob.values_of(fitted))
     scale = np.maximum(np.abs(x_ref), 1e-3)
-    bad = [(k, a, b) for k, a, b, c in zip(prob.names, x_fit, x_ref, scale) if abs(a - b) > 1e-4 * c]
+    rows = zip(prob.names, x_fit, x_ref, scale)
+    bad = [(k, a, b) for k, a, b, c in rows if abs(a - b) > 1e-4 * c]
     assert not bad
     e = fit.errors(fit.sweep(fitted.muscle(n), target.angle), target)
     assert abs(e.arm_rms - ref.arm_rms) <= 5e-5 and abs(e.length_rms - ref.length_rms) <= 5e-5
