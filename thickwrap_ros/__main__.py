@@ -200,7 +200,25 @@ def main(argv=None) -> int:
         '--smoke', action='store_true', help='a short run that only checks the benchmark runs'
     )
     bp.add_argument(
-        '--node-seconds', type=float, default=60.0, help='length of the 1 kHz node run [s]'
+        '--node-seconds', type=float, default=15.0,
+        help='length of the single node runs (Rerun off, direct DDS) [s]',
+    )
+    bp.add_argument(
+        '--pair-seconds', type=float, default=15.0,
+        help='length of each run of the interleaved relay/node comparison [s]',
+    )
+    bp.add_argument(
+        '--pair-rounds', type=int, default=2,
+        help='rounds (relay, node) of the interleaved comparison',
+    )
+    bp.add_argument(
+        '--pair-only', action='store_true',
+        help='run only the freeze probe and the interleaved relay/node comparison',
+    )
+    bp.add_argument(
+        '--memory-minutes', type=float, default=0.0,
+        help='also run the node this long (Rerun on) for its and its writer\'s RSS growth '
+        'over the last 5 minutes (0: off)',
     )
     bp.add_argument(
         '--writer-seconds', type=float, default=600.0,

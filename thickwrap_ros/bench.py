@@ -190,61 +190,174 @@ rclpy.try_shutdown()
 
 
 def _children(pid: int) -> list[int]:
-    """Child process ids of pid (the node's Rerun writer)."""
+    """Child process ids of pid, whichever of its threads started them (the Rerun writer)."""
+    out = []
     try:
-        with open(f'/proc/{pid}/task/{pid}/children', encoding='ascii') as fh:
-            return [int(c) for c in fh.read().split()]
+        tids = os.listdir(f'/proc/{pid}/task')
     except OSError:
-        return []
+        return out
+    for tid in tids:
+        try:
+            with open(f'/proc/{pid}/task/{tid}/children', encoding='ascii') as fh:
+                out += [int(c) for c in fh.read().split()]
+        except OSError:
+            pass
+    return out
+
+
+def _stat_cpu(path: str) -> tuple[str, float]:
+    """(command name, user+system CPU seconds) from a /proc .../stat file."""
+    with open(path, encoding='ascii', errors='replace') as fh:
+        text = fh.read()
+    head, tail = text.rsplit(')', 1)
+    fields = tail.split()
+    return head.split('(', 1)[1], (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def _proc_stats(pid: int) -> tuple[float, float]:
     """(RSS in MiB, user+system CPU seconds) of a process."""
     with open(f'/proc/{pid}/status', encoding='ascii') as fh:
         rss = next(int(line.split()[1]) for line in fh if line.startswith('VmRSS')) / 1024.0
-    with open(f'/proc/{pid}/stat', encoding='ascii') as fh:
-        fields = fh.read().rsplit(')', 1)[1].split()
-    cpu = (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-    return rss, cpu
+    return rss, _stat_cpu(f'/proc/{pid}/stat')[1]
 
 
+def _threads(pid: int) -> dict:
+    """Thread name -> CPU seconds of every thread of pid (threads of one name summed)."""
+    out: dict = {}
+    try:
+        tids = os.listdir(f'/proc/{pid}/task')
+    except OSError:
+        return out
+    for tid in tids:
+        try:
+            name, cpu = _stat_cpu(f'/proc/{pid}/task/{tid}/stat')
+        except OSError:
+            continue
+        out[name] = out.get(name, 0.0) + cpu
+    return out
+
+
+def _snapshot(pid: int) -> dict:
+    """CPU and RSS of pid, of its children (the Rerun writer) and of its threads."""
+    rss, cpu = _proc_stats(pid)
+    kids = [_proc_stats(c) for c in _children(pid)]
+    return {
+        'rss': rss,
+        'cpu': cpu,
+        'child_rss': sum(k[0] for k in kids),
+        'child_cpu': sum(k[1] for k in kids),
+        'threads': _threads(pid),
+    }
+
+
+#: The relay of the node benchmark: the floor of a Python process between two topics.
+#: A one-entry wait set, a take loop, and the republish of one pre-built MuscleState with
+#: the input's stamp copied; no executor, no solve, no second thread.
 RELAY = r"""
 import rclpy
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from thickwrap_msgs.msg import MuscleState
 from thickwrap_ros import ros_init
-from thickwrap_ros.sample_reader import SampleReader
 ros_init.init()
 node = rclpy.create_node('bench_relay')
 pub = node.create_publisher(MuscleState, '/deltoid/state', 100)
-def relay(msg):
-    out = MuscleState()
-    out.header.stamp = msg.header.stamp
-    out.length = msg.position[0]
-    out.status = MuscleState.OK
-    pub.publish(out)
-reader = SampleReader(node, JointState, '/joint_states', relay,
-                      QoSProfile(depth=1000, reliability=qos_profile_sensor_data.reliability))
-reader.start()
+sub = node.create_subscription(
+    JointState, '/joint_states', lambda msg: None,
+    QoSProfile(depth=1000, reliability=qos_profile_sensor_data.reliability))
+out = MuscleState()
+out.header.frame_id, out.name, out.status = 'shoulder', 'deltoid', MuscleState.OK
+for k, f in enumerate(('joint_position', 'joint_velocity', 'length', 'length_rate',
+                       'moment_arm', 'line_of_action_moment_arm', 'strain', 'excitation',
+                       'activation', 'force', 'passive_force', 'torque',
+                       'normalized_fiber_length', 'wrap_angle')):
+    setattr(out, f, 0.1 * (k + 1))
+out.in_contact = True
+handle, publish, context = sub.handle, pub.publish, node.context
+wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, context.handle)
+print('relay ready', flush=True)
 try:
-    rclpy.spin(node)
+    with handle:
+        while context.ok():
+            wait_set.clear_entities()
+            wait_set.add_subscription(handle)
+            wait_set.wait(50_000_000)
+            while True:
+                got = handle.take_message(JointState, False)
+                if got is None:
+                    break
+                out.header.stamp = got[0].header.stamp
+                publish(out)
 except KeyboardInterrupt:
     pass
-reader.stop()
+node.destroy_node()
+rclpy.try_shutdown()
 """
 
 
+def _rrd_samples(path: str, muscle: str = 'deltoid') -> int:
+    """Count the answered samples (``series/status/<muscle>``) in a recording and its rolls."""
+    from .rrd_read import read_rrd
+
+    stem, ext = os.path.splitext(path)
+    folder = os.path.dirname(path)
+    files = [path] + sorted(
+        os.path.join(folder, f) for f in os.listdir(folder)
+        if f.startswith(os.path.basename(stem) + '_') and f.endswith(ext)
+    )
+    n = 0
+    for f in files:
+        if os.path.exists(f) and os.path.getsize(f) > 0:
+            n += len(read_rrd(f).series.get(f'series/status/{muscle}', ((), ()))[0])
+    return n
+
+
+def _growth(t: list, rss: list, last_s: float) -> float:
+    """RSS growth [MiB] between the reading ``last_s`` before the end and the last one."""
+    if len(rss) < 2:
+        return 0.0
+    k = next((i for i, ti in enumerate(t) if ti >= t[-1] - last_s), 0)
+    return float(rss[-1] - rss[k])
+
+
+def _wait_rusage(proc: subprocess.Popen, timeout: float) -> float:
+    """Wait for proc; return its CPU seconds with its waited-for children (os.wait4)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        pid, status, ru = os.wait4(proc.pid, os.WNOHANG)
+        if pid:
+            proc.returncode = os.waitstatus_to_exitcode(status)
+            return ru.ru_utime + ru.ru_stime
+        time.sleep(0.05)
+    proc.kill()
+    _, status, ru = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return math.nan
+
+
 def bench_node(
-    seconds: float, rate: float = 1000.0, pipeline: str = 'node', rerun: bool = True
+    seconds: float,
+    rate: float = 1000.0,
+    pipeline: str = 'node',
+    rerun: bool = True,
+    growth_window_s: float | None = None,
+    read_back: bool = False,
 ) -> dict:
     """
     Measure a publisher process -> ``pipeline`` -> receiver in this process.
 
-    ``node`` is thickwrap_node with Rerun on or off;
-    ``relay`` is a bare rclpy process that republishes each JointState as a MuscleState
-    with no solve, which shows what one Python hop costs on this machine; ``direct`` has
+    ``node`` is thickwrap_node (``config/deltoid.yaml``, one muscle) with Rerun on or off;
+    ``relay`` is :data:`RELAY`, the floor of a Python hop on this machine; ``direct`` has
     the receiver listen to the publisher, which shows what DDS costs alone.
+
+    CPU is read from /proc over the stream (from the first sample sent to the last), for
+    the middle process and its children (the node's Rerun writer) and per thread;
+    ``cpu_us_per_sample`` is that CPU over the samples sent. ``cpu_with_exit_us_per_sample``
+    adds what the process and its writer spend until they exit (the writer writes its last
+    file batch there), from ``os.wait4``. RSS is read every second; the growth figures are
+    over the last ``growth_window_s`` seconds of the stream (None: from 1 s in to the end).
+    ``read_back`` counts the samples of the ``.rrd``.
     """
     import rclpy
     from rclpy.qos import qos_profile_sensor_data, QoSProfile
@@ -286,13 +399,15 @@ def bench_node(
     else:
         reader = SampleReader(rx, MuscleState, '/deltoid/state', on_state, 1000)
     reader.start()
+    cpu_exit = math.nan
     try:
         end = time.monotonic() + 60.0
+        ready = {'node': 'thickwrap_node ready', 'relay': 'relay ready'}.get(pipeline)
         while (
-            pipeline == 'node'
+            ready
             and middle.poll() is None
             and time.monotonic() < end
-            and 'thickwrap_node ready' not in open(log_path, encoding='utf-8').read()
+            and ready not in open(log_path, encoding='utf-8').read()
         ):
             time.sleep(0.05)
         while (
@@ -302,40 +417,51 @@ def bench_node(
         ):
             time.sleep(0.05)
         time.sleep(1.0)
-        rss0, cpu0 = _proc_stats(middle.pid)
-        writer0 = [_proc_stats(c) for c in _children(middle.pid)]
         pub = subprocess.Popen(
             [sys.executable, '-c', PUBLISHER, str(rate), str(seconds)],
             stdout=subprocess.PIPE,
             text=True,
         )
+        # the publisher waits for its subscriber and settles 1 s: the window opens with
+        # its first sample
+        end = time.monotonic() + 60.0
+        while not lat and pub.poll() is None and time.monotonic() < end:
+            time.sleep(0.001)
+        snap0 = _snapshot(middle.pid)
         t_start = time.monotonic()
-        rss_samples = []
+        rss_t, rss, writer_rss = [], [], []
         while pub.poll() is None:
             time.sleep(0.05)
-            if time.monotonic() - t_start > 1.0 + len(rss_samples):
-                rss_samples.append(_proc_stats(middle.pid)[0])
+            now = time.monotonic() - t_start
+            if now > len(rss_t):
+                s = _snapshot(middle.pid)
+                rss_t.append(now)
+                rss.append(s['rss'])
+                writer_rss.append(s['child_rss'])
+        snap1 = _snapshot(middle.pid)
         t_run = time.monotonic() - t_start
-        rss1, cpu1 = _proc_stats(middle.pid)
-        writer1 = [_proc_stats(c) for c in _children(middle.pid)]
         time.sleep(2.0)
         sent = int(pub.stdout.read().strip() or 0)
     finally:
         reader.stop()
         middle.send_signal(2)
-        try:
-            middle.wait(timeout=60)
-        except subprocess.TimeoutExpired:
-            middle.kill()
+        cpu_exit = _wait_rusage(middle, 60.0)
         log.close()
         rx.destroy_node()
         rclpy.try_shutdown()
     lat_ms = 1e3 * np.array(lat) if lat else np.array([math.nan])
-    half = len(rss_samples) // 2
     worst = sorted(zip(lat_ms, np.array(stamps) - (stamps[0] if stamps else 0.0)), reverse=True)[
         :8
     ]
-    return {
+    window = t_run if growth_window_s is None else growth_window_s
+    cpu = snap1['cpu'] - snap0['cpu']
+    child = snap1['child_cpu'] - snap0['child_cpu']
+    per = 1e6 / max(sent, 1)
+    threads = {
+        k: per * (v - snap0['threads'].get(k, 0.0)) for k, v in snap1['threads'].items()
+    }
+    out = {
+        'seconds': t_run,
         'sent': sent,
         'answered': len(lat),
         'answered_fraction': len(lat) / max(sent, 1),
@@ -343,19 +469,149 @@ def bench_node(
         'latency_p50_ms': float(np.median(lat_ms)),
         'latency_p99_ms': float(np.percentile(lat_ms, 99)),
         'over_5ms_fraction': float(np.mean(lat_ms > 5.0)),
-        'rss_start_mib': rss0,
-        'rss_end_mib': rss1,
-        'rss_growth_second_half_mib': (
-            (rss_samples[-1] - rss_samples[half]) if rss_samples else 0.0
-        ),
-        'cpu_fraction': (cpu1 - cpu0) / t_run,
-        'writer_rss_start_mib': sum(k[0] for k in writer0),
-        'writer_rss_end_mib': sum(k[0] for k in writer1),
-        'writer_cpu_fraction': (sum(k[1] for k in writer1) - sum(k[1] for k in writer0)) / t_run,
+        'rss_start_mib': snap0['rss'],
+        'rss_end_mib': snap1['rss'],
+        'rss_growth_mib': _growth(rss_t, rss, window),
+        'rss_growth_window_s': min(window, rss_t[-1] - rss_t[0]) if len(rss_t) > 1 else 0.0,
+        'cpu_fraction': (cpu + child) / t_run,
+        'cpu_us_per_sample': per * (cpu + child),
+        'process_cpu_us_per_sample': per * cpu,
+        'cpu_with_exit_us_per_sample': per * (cpu_exit - snap0['cpu'] - snap0['child_cpu']),
+        'thread_cpu_us_per_sample': dict(sorted(threads.items(), key=lambda kv: -kv[1])),
+        'writer_rss_start_mib': snap0['child_rss'],
+        'writer_rss_end_mib': snap1['child_rss'],
+        'writer_rss_growth_mib': _growth(rss_t, writer_rss, window),
+        'writer_cpu_fraction': child / t_run,
+        'writer_cpu_us_per_sample': per * child,
         'rrd_bytes': os.path.getsize(rrd) if os.path.exists(rrd) else 0,
         'exit_code': middle.returncode,
         'worst_latencies_ms_at_s': [(round(float(a), 2), round(float(t), 3)) for a, t in worst],
     }
+    if read_back and pipeline == 'node' and rerun:
+        out['rrd_samples'] = _rrd_samples(rrd)
+    return out
+
+
+def bench_pair(seconds: float = 15.0, rounds: int = 2, rate: float = 1000.0) -> dict:
+    """
+    The node against the relay, interleaved: relay, node, relay, node, ... ``seconds`` each.
+
+    Both run on the same 1 kHz stream from a publisher process; the node runs with
+    Rerun on and its shipped parameters (``config/deltoid.yaml``, contour at 30 Hz). The
+    figures are the medians over the rounds, the ratios those of the medians; RSS growth
+    is over each stream's own duration (``bench --memory-minutes`` for the long run).
+    """
+    runs = {'relay': [], 'node': []}
+    for _ in range(rounds):
+        runs['relay'].append(bench_node(seconds, rate, pipeline='relay'))
+        runs['node'].append(bench_node(seconds, rate, read_back=True))
+
+    def med(name, key):
+        return float(statistics.median(r[key] for r in runs[name]))
+
+    out = {'seconds': seconds, 'rounds': rounds, 'runs': runs}
+    for name in ('relay', 'node'):
+        out[name] = {
+            'p50_ms': med(name, 'latency_p50_ms'),
+            'p99_ms': med(name, 'latency_p99_ms'),
+            'over_5ms': med(name, 'over_5ms_fraction'),
+            'cpu_us_per_sample': med(name, 'cpu_us_per_sample'),
+            'cpu_with_exit_us_per_sample': med(name, 'cpu_with_exit_us_per_sample'),
+            'answered': med(name, 'answered_fraction'),
+            'rss_growth_mib': med(name, 'rss_growth_mib'),
+        }
+    nd, rl = out['node'], out['relay']
+    nd['rrd_fraction'] = float(
+        statistics.median(r.get('rrd_samples', 0) / max(r['sent'], 1) for r in runs['node'])
+    )
+    nd['threads_us_per_sample'] = {
+        k: float(statistics.median(r['thread_cpu_us_per_sample'].get(k, 0.0)
+                                   for r in runs['node']))
+        for k in runs['node'][-1]['thread_cpu_us_per_sample']
+    }
+    out['writer'] = {
+        'rss_growth_mib': med('node', 'writer_rss_growth_mib'),
+        'cpu_us_per_sample': med('node', 'writer_cpu_us_per_sample'),
+        'growth_window': 'each node stream, about its whole duration',
+    }
+    out['node_vs_relay'] = {
+        'p99_ratio': nd['p99_ms'] / rl['p99_ms'],
+        'cpu_ratio': nd['cpu_us_per_sample'] / rl['cpu_us_per_sample'],
+        'over_5ms_points_above_target': 100.0 * (nd['over_5ms'] - 2.0 * rl['over_5ms']) - 0.5,
+    }
+    return out
+
+
+def bench_memory(minutes: float, rate: float = 1000.0, last_minutes: float = 5.0) -> dict:
+    """
+    One long node run (Rerun on): RSS growth of the node and of its writer at the end.
+
+    The growth is over the last ``last_minutes`` of the stream (all of it if shorter).
+    """
+    r = bench_node(60.0 * minutes, rate, growth_window_s=60.0 * last_minutes)
+    return {
+        'minutes': minutes,
+        'growth_window_s': r['rss_growth_window_s'],
+        'node': {
+            'rss_growth_mib': r['rss_growth_mib'],
+            'rss_start_mib': r['rss_start_mib'],
+            'rss_end_mib': r['rss_end_mib'],
+            'answered': r['answered_fraction'],
+            'p99_ms': r['latency_p99_ms'],
+            'cpu_us_per_sample': r['cpu_us_per_sample'],
+        },
+        'writer': {
+            'rss_growth_mib': r['writer_rss_growth_mib'],
+            'rss_start_mib': r['writer_rss_start_mib'],
+            'rss_end_mib': r['writer_rss_end_mib'],
+        },
+        'details': r,
+    }
+
+
+def print_pair(p: dict, stalls: dict | None = None) -> None:
+    """Print the interleaved node/relay table (medians) and the per-thread CPU."""
+    print(
+        f'Node against relay, interleaved {"relay, node, " * p["rounds"]}'.rstrip(', ')
+        + f', {p["seconds"]:.0f} s each at 1 kHz; medians'
+    )
+    print('  middle     answered    p50 ms    p99 ms   >5 ms   CPU us/sample (with exit)')
+    for name in ('relay', 'node'):
+        x = p[name]
+        print(
+            f'  {name:8s} {100 * x["answered"]:8.2f} %  {x["p50_ms"]:8.2f}  {x["p99_ms"]:8.2f}  '
+            f'{100 * x["over_5ms"]:5.1f} %  {x["cpu_us_per_sample"]:8.0f} '
+            f'({x["cpu_with_exit_us_per_sample"]:.0f})'
+        )
+    r = p['node_vs_relay']
+    print(
+        f'  node/relay: p99 {r["p99_ratio"]:.2f}x (target <= 2), CPU {r["cpu_ratio"]:.2f}x '
+        f'(target <= 1.5), >5 ms {r["over_5ms_points_above_target"]:+.1f} points against '
+        'the target (<= 0)'
+    )
+    nd = p['node']
+    print(
+        f'  node: .rrd holds {100 * nd["rrd_fraction"]:.2f} % of the samples sent; RSS growth '
+        f'node {nd["rss_growth_mib"]:+.2f} MiB, writer {p["writer"]["rss_growth_mib"]:+.2f} '
+        'MiB over each run'
+    )
+    print('  node CPU per sample by thread [us]: ' + ', '.join(
+        f'{k} {v:.0f}' for k, v in nd['threads_us_per_sample'].items() if v >= 0.5
+    ) + f'; writer process {p["writer"]["cpu_us_per_sample"]:.0f}')
+    for name in ('relay', 'node'):
+        for k, x in enumerate(p['runs'][name]):
+            print(
+                f'  run {name} {k + 1}: p99 {x["latency_p99_ms"]:.2f} ms, >5 ms '
+                f'{100 * x["over_5ms_fraction"]:.1f} %, CPU {x["cpu_us_per_sample"]:.0f} us, '
+                f'worst {x["worst_latencies_ms_at_s"][:3]}'
+            )
+    if stalls:
+        print(
+            f'  machine (freeze probe beside it): a busy loop lost '
+            f'{100 * stalls["lost_fraction"]:.2f} % of {stalls["seconds"]:.0f} s to freezes over '
+            f'1 ms; {stalls["gaps_over_5ms_per_min"]:.0f} per minute over 5 ms, longest '
+            f'{stalls["longest_ms"]:.0f} ms'
+        )
 
 
 def bench_stalls(seconds: float, threshold: float = 1e-3) -> dict:
@@ -586,7 +842,8 @@ def bench_source_rate(seconds: float, rate: float = 1000.0) -> dict:
     }
 
 
-def run(smoke: bool, node_seconds: float) -> dict:
+def run(smoke: bool, node_seconds: float, pair_seconds: float = 15.0,
+        pair_rounds: int = 2) -> dict:
     seconds = 0.2 if smoke else 4.0
     fast = bench_tracker('auto', seconds)
     ref = bench_tracker('reference', 0.05 if smoke else 0.5)
@@ -599,15 +856,33 @@ def run(smoke: bool, node_seconds: float) -> dict:
         'cold_over_update': cold['cold_ms'] / per_update_ms,
         'beads': bench_beads([8, 32] if smoke else [8, 32, 128, 1024, 16384, 131072, 262144]),
     }
-    secs = 1.0 if smoke else node_seconds
-    out['stalls'] = bench_stalls(1.0 if smoke else 10.0)
-    out['node'] = bench_node(secs)
-    out['node_rerun_off'] = bench_node(secs, rerun=False)
-    out['relay'] = bench_node(secs, pipeline='relay')
-    out['dds_baseline'] = bench_node(secs, pipeline='direct')
+    out.update(run_pair(smoke, pair_seconds, pair_rounds))
+    if not smoke:
+        out['node_rerun_off'] = bench_node(node_seconds, rerun=False)
+        out['dds_baseline'] = bench_node(node_seconds, pipeline='direct')
     out['process'] = bench_process(5.0 if smoke else 600.0)
     out['source'] = bench_source_rate(2.0 if smoke else 30.0)
     return out
+
+
+def run_pair(smoke: bool, pair_seconds: float = 15.0, pair_rounds: int = 2) -> dict:
+    """The freeze probe, the interleaved node/relay run, the probe again."""
+    probe = 1.0 if smoke else 10.0
+    out = {'stalls': bench_stalls(probe)}
+    out['pair'] = bench_pair(1.0 if smoke else pair_seconds, 1 if smoke else pair_rounds)
+    out['stalls_after'] = bench_stalls(probe)
+    out['node'] = out['pair']['runs']['node'][-1]
+    out['relay'] = out['pair']['runs']['relay'][-1]
+    return out
+
+
+def print_stalls(st: dict, when: str = '') -> None:
+    print(
+        f'Machine{when}: a busy loop alone lost {100 * st["lost_fraction"]:.2f} % of '
+        f'{st["seconds"]:.0f} s to freezes '
+        f'over 1 ms; {st["gaps_over_5ms_per_min"]:.0f} per minute over 5 ms, longest '
+        f'{st["longest_ms"]:.0f} ms'
+    )
 
 
 def print_table(r: dict) -> None:
@@ -651,45 +926,24 @@ def print_table(r: dict) -> None:
             else f'no N matched the continuous error; ratio at the largest N {bd["ratio"]:.0f}'
         )
     )
-    st = r['stalls']
-    print(
-        f'Machine: a busy loop alone lost {100 * st["lost_fraction"]:.2f} % of '
-        f'{st["seconds"]:.0f} s to freezes '
-        f'over 1 ms; {st["gaps_over_5ms_per_min"]:.0f} per minute over 5 ms, longest '
-        f'{st["longest_ms"]:.0f} ms'
-    )
-    print(
-        'Publisher process (1 kHz JointState) -> middle -> receiver in this process, run '
-        'one after another'
-    )
-    print(
-        '  middle                      answered     p50 ms    p99 ms   >5 ms   CPU    RSS '
-        'start -> end MiB'
-        ' (2nd-half growth)'
-    )
-    rows = (
-        ('thickwrap_node, Rerun on', r['node']),
-        ('thickwrap_node, Rerun off', r['node_rerun_off']),
-        ('bare rclpy relay, no solve', r['relay']),
-        ('none (direct DDS)', r['dds_baseline']),
-    )
+    print_stalls(r['stalls'], ' (before the node runs)')
+    print_pair(r['pair'])
+    print_stalls(r['stalls_after'], ' (after them)')
+    rows = [
+        (name, r[key]) for name, key in (
+            ('thickwrap_node, Rerun off', 'node_rerun_off'),
+            ('none (direct DDS)', 'dds_baseline'),
+        ) if key in r
+    ]
+    if rows:
+        print('Publisher process (1 kHz JointState) -> middle -> receiver, one run each')
+        print('  middle                      answered     p50 ms    p99 ms   >5 ms   CPU')
     for name, x in rows:
         print(
             f'  {name:26s} {100 * x["answered_fraction"]:8.2f} %  {x["latency_p50_ms"]:8.2f}  '
             f'{x["latency_p99_ms"]:8.2f}  {100 * x["over_5ms_fraction"]:5.1f} %  '
-            f'{100 * x["cpu_fraction"]:3.0f} %  '
-            f'{x["rss_start_mib"]:7.1f} -> {x["rss_end_mib"]:6.1f} '
-            f'({x["rss_growth_second_half_mib"]:+.2f})'
+            f'{100 * x["cpu_fraction"]:3.0f} %'
         )
-    n = r['node']
-    print(
-        f'  Rerun writer process: RSS {n["writer_rss_start_mib"]:.1f} -> '
-        f'{n["writer_rss_end_mib"]:.1f} MiB, '
-        f'CPU {100 * n["writer_cpu_fraction"]:.0f} %, .rrd {n["rrd_bytes"] / 1e6:.1f} MB; '
-        f'node exit {n["exit_code"]}'
-    )
-    for name, x in rows:
-        print(f'  worst latencies [ms @ s], {name}: {x["worst_latencies_ms_at_s"][:3]}')
     print_process(r['process'])
     src = r['source']
     print(
@@ -719,6 +973,39 @@ def print_process(p: dict) -> None:
     )
 
 
+def summary(r: dict) -> dict:
+    """The keys of ``bench --json`` for the node (issue targets), from a run_pair result."""
+    p = r['pair']
+    keys = ('p99_ms', 'over_5ms', 'cpu_us_per_sample', 'answered', 'rss_growth_mib')
+    out = {
+        'node_vs_relay': dict(p['node_vs_relay']),
+        'node': {k: p['node'][k] for k in keys + ('rrd_fraction', 'threads_us_per_sample')},
+        'relay': {k: p['relay'][k] for k in keys},
+        'writer': dict(p['writer']),
+        'machine_lost_fraction': r['stalls']['lost_fraction'],
+        'machine_lost_fraction_after': r['stalls_after']['lost_fraction'],
+    }
+    m = r.get('memory')
+    if m:
+        out['node']['rss_growth_mib'] = m['node']['rss_growth_mib']
+        out['writer']['rss_growth_mib'] = m['writer']['rss_growth_mib']
+        out['writer']['growth_window'] = (
+            f'the last {m["growth_window_s"]:.0f} s of a {m["minutes"]:g}-minute node run'
+        )
+    return out
+
+
+def print_memory(m: dict) -> None:
+    print(
+        f'Node with Rerun on, {m["minutes"]:g} minutes at 1 kHz: RSS growth over the last '
+        f'{m["growth_window_s"]:.0f} s: node {m["node"]["rss_growth_mib"]:+.2f} MiB '
+        f'({m["node"]["rss_start_mib"]:.1f} -> {m["node"]["rss_end_mib"]:.1f}), writer '
+        f'{m["writer"]["rss_growth_mib"]:+.2f} MiB ({m["writer"]["rss_start_mib"]:.1f} -> '
+        f'{m["writer"]["rss_end_mib"]:.1f}); answered {100 * m["node"]["answered"]:.2f} %, '
+        f'p99 {m["node"]["p99_ms"]:.2f} ms'
+    )
+
+
 def main(args) -> int:
     writer_s = 3.0 if args.smoke else float(getattr(args, 'writer_seconds', 600.0))
     if getattr(args, 'writer_only', False):
@@ -729,10 +1016,30 @@ def main(args) -> int:
         else:
             print_writer(w)
         return 0
-    r = run(args.smoke, args.node_seconds)
+    pair_s = float(getattr(args, 'pair_seconds', 15.0))
+    rounds = int(getattr(args, 'pair_rounds', 2))
+    memory = float(getattr(args, 'memory_minutes', 0.0) or 0.0)
+    if getattr(args, 'pair_only', False):
+        r = run_pair(args.smoke, pair_s, rounds)
+        if memory > 0:
+            r['memory'] = bench_memory(memory)
+        if args.json:
+            json.dump({**summary(r), 'details': r}, sys.stdout, indent=1, default=float)
+            sys.stdout.write('\n')
+        else:
+            print_stalls(r['stalls'], ' (before the node runs)')
+            print_pair(r['pair'])
+            print_stalls(r['stalls_after'], ' (after them)')
+            if memory > 0:
+                print_memory(r['memory'])
+        return 0
+    r = run(args.smoke, args.node_seconds, pair_s, rounds)
+    if memory > 0:
+        r['memory'] = bench_memory(memory)
     if writer_s > 0:
         r['writer'] = bench_writer(writer_s)
     if args.json:
+        nd = r['pair']['node']
         flat = {
             'updates_per_s': r['tracker']['updates_per_s'],
             'p50_us': r['tracker']['p50_us'],
@@ -742,14 +1049,16 @@ def main(args) -> int:
             'cold_over_update': r['cold_over_update'],
             'bead_ratio': r['beads']['ratio'],
             'bead_matched_n': r['beads']['matched_n'],
-            'node_answered_fraction': r['node']['answered_fraction'],
-            'latency_p50_ms': r['node']['latency_p50_ms'],
-            'latency_p99_ms': r['node']['latency_p99_ms'],
+            'node_answered_fraction': nd['answered'],
+            'latency_p50_ms': nd['p50_ms'],
+            'latency_p99_ms': nd['p99_ms'],
             'rss_start_mib': r['node']['rss_start_mib'],
             'rss_end_mib': r['node']['rss_end_mib'],
-            'cpu_fraction': r['node']['cpu_fraction'],
-            'relay_latency_p99_ms': r['relay']['latency_p99_ms'],
-            'dds_latency_p99_ms': r['dds_baseline']['latency_p99_ms'],
+            'cpu_fraction': float(statistics.median(
+                x['cpu_fraction'] for x in r['pair']['runs']['node']
+            )),
+            'relay_latency_p99_ms': r['pair']['relay']['p99_ms'],
+            'dds_latency_p99_ms': r.get('dds_baseline', {}).get('latency_p99_ms', math.nan),
             'machine_lost_fraction': r['stalls']['lost_fraction'],
             'writer_rss_slope_second_half_mib_per_5min': r.get('writer', {}).get(
                 'rss_slope_second_half_mib_per_5min', float('nan')
@@ -759,12 +1068,15 @@ def main(args) -> int:
                 k: r['process'][k]
                 for k in ('samples_per_s', 'channel_samples_per_s', 'speedup', 'one_hour_1khz_s')
             },
+            **summary(r),
             'details': r,
         }
         json.dump(flat, sys.stdout, indent=1, default=float)
         sys.stdout.write('\n')
     else:
         print_table(r)
+        if 'memory' in r:
+            print_memory(r['memory'])
         if 'writer' in r:
             print_writer(r['writer'])
     return 0

@@ -33,7 +33,7 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, QoSProfile
 from sensor_msgs.msg import JointState
@@ -58,6 +58,7 @@ from .rerun_log import RerunLogger, values_of
 from .sample_reader import SampleReader
 from .solver.channel import MuscleChannel, Reading
 from .solver.pose import SolveError
+from .threads import name_os_thread
 
 #: JointState queue: one second at 1 kHz, so that a stream survives a machine's freezes.
 JOINT_STATE_DEPTH = 1000
@@ -147,20 +148,35 @@ class ThickWrapNode(Node):
             durability=qos_profile_sensor_data.durability,
             history=qos_profile_sensor_data.history,
         )
-        self.reader = SampleReader(self, JointState, 'joint_states', self._on_joint_state, qos)
-        for m, mu in self.muscles.items():
-            self.create_subscription(
-                Float64, f'{m}/excitation', lambda msg, mu=mu: self._on_excitation(mu, msg), 10
-            )
         self.markers_pub = self.create_publisher(MarkerArray, 'markers', 10)
         self.torque_pub = self.create_publisher(JointState, 'joint_torque', 100)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self._contour_timer = self.create_timer(1.0 / p['contour_rate_hz'], self._on_contour)
-        self.create_timer(1.0, self._on_diagnostics)
+        self._serve_hot_path(qos, p['contour_rate_hz'])
         self.get_logger().info(
             f'ready: muscles {list(self.muscles)}, joint {self.joint_name!r} on '
             f'{self.reader.subscription.topic_name}'
         )
+
+    # ------------------------------------------------------------ the hot path
+    def _serve_hot_path(self, qos: QoSProfile, contour_rate_hz: float) -> None:
+        """
+        Serve the samples, the excitations and the timers on the reader's one thread.
+
+        Nothing of the per-sample work is left to the executor, whose wait-set rebuild at
+        every timer tick costs milliseconds of interpreter time on a small machine; it
+        serves the parameter services and clock jumps only.
+        """
+        self.reader = SampleReader(self, JointState, 'joint_states', self._on_joint_state, qos)
+        for m, mu in self.muscles.items():
+            self.reader.add_subscription(
+                Float64, f'{m}/excitation', lambda msg, mu=mu: self._on_excitation(mu, msg), 10
+            )
+        self._contour_timer = self.reader.add_timer(1.0 / contour_rate_hz, self._on_contour)
+        self.reader.add_timer(1.0, self._on_diagnostics)
+
+    def _set_contour_rate(self, rate_hz: float) -> None:
+        self.reader.remove_timer(self._contour_timer)
+        self._contour_timer = self.reader.add_timer(1.0 / rate_hz, self._on_contour)
 
     def _channel(self, cfg: MuscleConfig) -> MuscleChannel:
         ch = cfg.channel(self.integrator, self.max_joint_velocity)
@@ -244,10 +260,7 @@ class ThickWrapNode(Node):
             self.stamp_source = node.get('stamp_source', self.stamp_source)
             self.max_joint_velocity = node.get('max_joint_velocity', self.max_joint_velocity)
         if 'contour_rate_hz' in node:
-            self.destroy_timer(self._contour_timer)
-            self._contour_timer = self.create_timer(
-                1.0 / node['contour_rate_hz'], self._on_contour
-            )
+            self._set_contour_rate(node['contour_rate_hz'])
         for prm in params:
             self.get_logger().info(f'parameter {prm.name} set to {prm.value!r}')
 
@@ -396,6 +409,33 @@ class ThickWrapNode(Node):
             self.rerun = None
 
 
+def spin_until_signal(node: Node) -> None:
+    """
+    Spin the node's executor on a thread of its own until a signal or a shutdown.
+
+    The executor only serves services and clock jumps (the reader serves the rest), so it
+    may sleep for minutes in its wait set; the main thread waits in ``join``, where a
+    signal's KeyboardInterrupt (SIGINT, and SIGTERM by ``ros_init``) is raised at once.
+    """
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+
+    def spin():
+        name_os_thread('executor')
+        try:
+            executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    thread = threading.Thread(target=spin, name='executor', daemon=True)
+    thread.start()
+    try:
+        thread.join()
+    finally:
+        executor.shutdown(timeout_sec=5.0)
+        thread.join(timeout=5.0)
+
+
 def main(args=None) -> int:
     ros_init.init(args)
     node = None
@@ -406,7 +446,7 @@ def main(args=None) -> int:
         # the collector's full passes, which otherwise stall a 1 kHz stream for tens of ms.
         gc.freeze()
         node.reader.start()
-        rclpy.spin(node)
+        spin_until_signal(node)
     except ConfigError as exc:
         print(f'thickwrap_node: invalid parameter: {exc}', file=sys.stderr)
         code = 2

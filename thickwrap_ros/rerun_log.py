@@ -70,6 +70,7 @@ import threading
 import numpy as np
 
 from .recording import DEFAULT_MAX_MB, max_bytes
+from .threads import name_os_thread
 
 #: Order of ``values`` in :meth:`RerunLogger.sample`: every numeric ``MuscleState`` field,
 #: in the order of MuscleState.msg.
@@ -232,6 +233,7 @@ class RerunLogger:
 
     # -- writer's announcements
     def _read(self) -> None:
+        name_os_thread('rerun-files')
         for raw in self._proc.stdout:
             line = raw.decode(errors='replace').strip()
             if line.startswith('file '):
@@ -240,6 +242,7 @@ class RerunLogger:
 
     # -- flusher
     def _run(self) -> None:
+        name_os_thread('rerun-flusher')
         while not self._stop.wait(self._period):
             self._flush()
 
