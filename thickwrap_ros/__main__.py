@@ -217,7 +217,7 @@ def main(argv=None) -> int:
     )
     bp.add_argument(
         '--memory-minutes', type=float, default=0.0,
-        help='also run the node this long (Rerun on) for its and its writer\'s RSS growth '
+        help="also run the node this long (Rerun on) for its and its writer's RSS growth "
         'over the last 5 minutes (0: off)',
     )
     bp.add_argument(

@@ -494,7 +494,7 @@ def bench_node(
 
 def bench_pair(seconds: float = 15.0, rounds: int = 2, rate: float = 1000.0) -> dict:
     """
-    The node against the relay, interleaved: relay, node, relay, node, ... ``seconds`` each.
+    Run the node against the relay, interleaved: relay, node, relay, node, ... ``seconds`` each.
 
     Both run on the same 1 kHz stream from a publisher process; the node runs with
     Rerun on and its shipped parameters (``config/deltoid.yaml``, contour at 30 Hz). The
@@ -866,7 +866,7 @@ def run(smoke: bool, node_seconds: float, pair_seconds: float = 15.0,
 
 
 def run_pair(smoke: bool, pair_seconds: float = 15.0, pair_rounds: int = 2) -> dict:
-    """The freeze probe, the interleaved node/relay run, the probe again."""
+    """Run the freeze probe, the interleaved node/relay run, and the probe again."""
     probe = 1.0 if smoke else 10.0
     out = {'stalls': bench_stalls(probe)}
     out['pair'] = bench_pair(1.0 if smoke else pair_seconds, 1 if smoke else pair_rounds)
@@ -886,7 +886,7 @@ def print_stalls(st: dict, when: str = '') -> None:
 
 
 def print_table(r: dict) -> None:
-    t, tr, c, n = r['tracker'], r['tracker_reference'], r['cold'], r['node']
+    t, tr, c = r['tracker'], r['tracker_reference'], r['cold']
     print('Tracker, 1 kHz abduction 0-80-0 deg at 0.5 Hz (one core)')
     print(
         f'  fast path:      {t["updates_per_s"]:9.0f} updates/s   p50 {t["p50_us"]:7.1f} us   '
@@ -974,7 +974,7 @@ def print_process(p: dict) -> None:
 
 
 def summary(r: dict) -> dict:
-    """The keys of ``bench --json`` for the node (issue targets), from a run_pair result."""
+    """Return the keys of ``bench --json`` for the node (the targets), from a run_pair result."""
     p = r['pair']
     keys = ('p99_ms', 'over_5ms', 'cpu_us_per_sample', 'answered', 'rss_growth_mib')
     out = {

@@ -86,20 +86,30 @@ def to_state(reading: Reading, stamp, frame_id: str, name: str, out: MuscleState
     return out
 
 
-def to_joint_torque(readings, stamp, frame_id: str, joint_name: str) -> JointState:
-    """Build the joint's JointState with effort = the sum of the muscles' torques [N m]."""
-    msg = JointState()
+def to_joint_torque(readings, stamp, frame_id: str, joint_name: str,
+                    out: JointState = None) -> JointState:
+    """Fill ``out`` (or a new JointState) with the joint, effort = sum of the torques [N m]."""
+    msg = JointState() if out is None else out
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
+    effort = math.fsum(r.torque for r in readings)
+    if len(msg.name) == 1 and msg.name[0] == joint_name and len(msg.effort) == 1:
+        # a reused message: its one-entry arrays are written in place
+        msg.position[0], msg.velocity[0], msg.effort[0] = (
+            readings[0].theta, readings[0].theta_dot, effort
+        )
+        return msg
     msg.name = [joint_name]
     msg.position = [readings[0].theta]
     msg.velocity = [readings[0].theta_dot]
-    msg.effort = [math.fsum(r.torque for r in readings)]
+    msg.effort = [effort]
     return msg
 
 
-def _points(xy) -> list:
-    return [Point(x=float(x), y=float(y), z=0.0) for x, y in xy]
+def points(xy) -> list:
+    """Return geometry_msgs/Point (z = 0) for an (n, 2) array of x, y [m]."""
+    xy = xy.tolist() if hasattr(xy, 'tolist') else [(float(x), float(y)) for x, y in xy]
+    return [Point(x=x, y=y) for x, y in xy]
 
 
 def to_contour(stamp, frame_id: str, name: str, contour) -> MuscleContour:
@@ -108,7 +118,7 @@ def to_contour(stamp, frame_id: str, name: str, contour) -> MuscleContour:
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     msg.name = name
-    msg.centerline, msg.outer_boundary, msg.inner_boundary = (_points(c) for c in contour)
+    msg.centerline, msg.outer_boundary, msg.inner_boundary = (points(c) for c in contour)
     return msg
 
 
@@ -141,20 +151,20 @@ def to_markers(header, bone_outline, muscles) -> MarkerArray:
     """
     Build the node's RViz scene: the bone, and per muscle its outline, humerus and lever.
 
-    ``bone_outline`` is an (n, 2) closed curve [m]; ``muscles`` is a sequence of
+    ``bone_outline`` is an (n, 2) closed curve [m] (or its ``points``, built once by the
+    caller); ``muscles`` is a sequence of
     ``(index, contour_msg, joint_centre, insertion, moment_arm)``. Every marker has a stable
     ``ns`` and ``id``: ``bone``/0; ``humerus``/index (J -> I); ``<muscle>``/0 the closed
     outline in the muscle's colour and ``<muscle>``/1 a text with its moment arm at I.
     """
     arr = MarkerArray()
-    arr.markers.append(
-        _marker(header, 'bone', 0, Marker.LINE_STRIP, (0.85, 0.82, 0.75), _points(bone_outline))
-    )
+    bone = bone_outline if isinstance(bone_outline, list) else points(bone_outline)
+    arr.markers.append(_marker(header, 'bone', 0, Marker.LINE_STRIP, (0.85, 0.82, 0.75), bone))
     for index, contour, j, i, moment_arm in muscles:
         rgb = colour(index)
         arr.markers.append(
             _marker(header, 'humerus', index, Marker.LINE_STRIP, (0.6, 0.6, 0.6),
-                    _points((j, i)))
+                    points((j, i)))
         )
         outer, inner = list(contour.outer_boundary), list(contour.inner_boundary)
         arr.markers.append(

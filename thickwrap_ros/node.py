@@ -53,6 +53,7 @@ from .config import (
     NODE_NAME,
     NODE_PARAMS,
 )
+from .fast_channel import FastChannel, pose_of
 from .recording import resolve_rrd_path
 from .rerun_log import RerunLogger, values_of
 from .sample_reader import SampleReader
@@ -166,6 +167,9 @@ class ThickWrapNode(Node):
         every timer tick costs milliseconds of interpreter time on a small machine; it
         serves the parameter services and clock jumps only.
         """
+        self._fast: dict = {}  # muscle -> FastChannel, rebuilt when its channel is replaced
+        self._torque_message = JointState()  # reused (publish copies it)
+        self._bone_cache = None
         self.reader = SampleReader(self, JointState, 'joint_states', self._on_joint_state, qos)
         for m, mu in self.muscles.items():
             self.reader.add_subscription(
@@ -320,14 +324,26 @@ class ThickWrapNode(Node):
         with self._lock:
             readings = []
             for mu in self.muscles.values():
-                readings.append(conversion.answer(mu.channel, js, t, mu.excitation))
-                self._publish(mu, readings[-1], stamp)
+                r, pose = self._answer(mu, js, t)
+                readings.append(r)
+                self._publish(mu, r, stamp, pose)
         if all(r.ok for r in readings):
             self.torque_pub.publish(
-                conversion.to_joint_torque(readings, stamp, self.frame_id, self.joint_name)
+                conversion.to_joint_torque(
+                    readings, stamp, self.frame_id, self.joint_name, self._torque_message
+                )
             )
 
-    def _publish(self, mu: MuscleIO, r: Reading, stamp) -> None:
+    def _answer(self, mu: MuscleIO, js: conversion.JointSample, t: float):
+        """Return (reading, pose) of one sample: the compiled step, or the channel itself."""
+        if js.error:
+            return mu.channel.refuse(t, js.error, mu.excitation), None
+        fast = self._fast.get(mu.cfg.name)
+        if fast is None or fast.channel is not mu.channel:  # new, or new parameters
+            fast = self._fast[mu.cfg.name] = FastChannel(mu.channel)
+        return fast.step(t, js.position, js.velocity, mu.excitation)
+
+    def _publish(self, mu: MuscleIO, r: Reading, stamp, pose=None) -> None:
         name = mu.cfg.name
         if r.restarted and not self.restart_warned:
             self.get_logger().warn(
@@ -338,7 +354,7 @@ class ThickWrapNode(Node):
         if r.ok:
             mu.solves += 1
             mu.last_status = 'OK'
-            mu.latest = (stamp, r.sample, mu.channel.model)
+            mu.latest = (stamp, pose, r.theta, r.moment_arm, mu.channel.model)
             out = conversion.to_state(r, stamp, self.frame_id, name, mu.ok_message)
         else:
             mu.failures += 1
@@ -357,9 +373,11 @@ class ThickWrapNode(Node):
             if latest is None or latest is mu.latest_published:
                 continue
             mu.latest_published = latest
-            stamp, smp, model = latest
+            stamp, pose, theta, moment_arm, model = latest
             try:
-                c = model.contour(smp.pose)
+                if isinstance(pose, np.ndarray):  # a pose row of the compiled step
+                    pose = pose_of(pose, theta, model.drive.o)
+                c = model.contour(pose)
             except (SolveError, ArithmeticError, ValueError) as exc:
                 self.get_logger().warn(
                     f'{mu.cfg.name}: contour failed: {exc}', throttle_duration_sec=5.0
@@ -368,13 +386,20 @@ class ThickWrapNode(Node):
             msg = conversion.to_contour(stamp, self.frame_id, mu.cfg.name, c)
             mu.contour_pub.publish(msg)
             header = msg.header
-            scene.append((k, msg, mu.cfg.joint_centre, smp.pose.i, smp.moment_arm))
+            scene.append((k, msg, mu.cfg.joint_centre, pose.i, moment_arm))
             if self.rerun is not None:
                 t = stamp.sec + 1e-9 * stamp.nanosec
-                self.rerun.contour(mu.cfg.name, t, c, mu.cfg.joint_centre, smp.pose.i)
+                self.rerun.contour(mu.cfg.name, t, c, mu.cfg.joint_centre, pose.i)
         if scene:
             bone = next(iter(self.muscles.values())).channel.model.surface
-            self.markers_pub.publish(conversion.to_markers(header, bone_outline(bone), scene))
+            self.markers_pub.publish(conversion.to_markers(header, self._bone_points(bone), scene))
+
+    def _bone_points(self, surface) -> list:
+        """Return the bone outline as Points, built once per surface (it changes with parameters)."""
+        cached = self._bone_cache
+        if cached is None or cached[0] is not surface:
+            cached = self._bone_cache = (surface, conversion.points(bone_outline(surface)))
+        return cached[1]
 
     def _on_diagnostics(self) -> None:
         arr = DiagnosticArray()
