@@ -395,7 +395,7 @@ class ThickWrapNode(Node):
             self.markers_pub.publish(conversion.to_markers(header, self._bone_points(bone), scene))
 
     def _bone_points(self, surface) -> list:
-        """Return the bone outline as Points, built once per surface (it changes with parameters)."""
+        """Return the bone outline as Points, built once per surface (which parameters change)."""
         cached = self._bone_cache
         if cached is None or cached[0] is not surface:
             cached = self._bone_cache = (surface, conversion.points(bone_outline(surface)))
