@@ -55,6 +55,16 @@ class FastChannel:
         self._row = None  # pose row of the last compiled sample, while the tracker lags
         self._reload()
 
+    def warm_up(self) -> None:
+        """Compile the call (a sample marked unusable: nothing is answered or changed)."""
+        if self._fast:
+            self._usable[0] = False
+            batch._trajectory(
+                self._t, self._theta, self._theta_dot, self._u, self._usable, 0,
+                self._state.copy(), self._out, self._poses, *self._consts,
+            )  # fmt: skip
+            self._usable[0] = True
+
     def _reload(self) -> None:
         """Take the compiled state from the channel (after it answered, or was reset)."""
         self._state = batch._state_of(self.channel)

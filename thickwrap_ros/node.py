@@ -167,7 +167,11 @@ class ThickWrapNode(Node):
         every timer tick costs milliseconds of interpreter time on a small machine; it
         serves the parameter services and clock jumps only.
         """
-        self._fast: dict = {}  # muscle -> FastChannel, rebuilt when its channel is replaced
+        # muscle -> FastChannel, rebuilt when its channel is replaced; compiled here, not on
+        # the first sample (tens of ms)
+        self._fast = {m: FastChannel(mu.channel) for m, mu in self.muscles.items()}
+        for fast in self._fast.values():
+            fast.warm_up()
         self._torque_message = JointState()  # reused (publish copies it)
         self._bone_cache = None
         self.reader = SampleReader(self, JointState, 'joint_states', self._on_joint_state, qos)
