@@ -34,7 +34,7 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, QoSProfile
 from sensor_msgs.msg import JointState
@@ -52,12 +52,14 @@ from .config import (
     NODE_NAME,
     NODE_PARAMS,
 )
+from .fast_channel import FastChannel, pose_of
 from .model_file import check_solvable, KEYS, ModelFile, MuscleSpec
 from .recording import resolve_rrd_path
 from .rerun_log import RerunLogger, values_of
 from .sample_reader import SampleReader
 from .solver.channel import MuscleChannel, Reading
 from .solver.pose import SolveError
+from .threads import name_os_thread
 
 #: JointState queue: one second at 1 kHz, so that a stream survives a machine's freezes.
 JOINT_STATE_DEPTH = 1000
@@ -137,16 +139,10 @@ class ThickWrapNode(Node):
             durability=qos_profile_sensor_data.durability,
             history=qos_profile_sensor_data.history,
         )
-        self.reader = SampleReader(self, JointState, 'joint_states', self._on_joint_state, qos)
-        for m, mu in self.muscles.items():
-            self.create_subscription(
-                Float64, f'{m}/excitation', lambda msg, mu=mu: self._on_excitation(mu, msg), 10
-            )
         self.markers_pub = self.create_publisher(MarkerArray, 'markers', 10)
         self.torque_pub = self.create_publisher(JointState, 'joint_torque', 100)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self._contour_timer = self.create_timer(1.0 / p['contour_rate_hz'], self._on_contour)
-        self.create_timer(1.0, self._on_diagnostics)
+        self._serve_hot_path(qos, p['contour_rate_hz'])
         self.get_logger().info(
             f'ready: muscles {list(self.muscles)}, joint {self.model.joint.name!r} on '
             f'{self.reader.subscription.topic_name}'
@@ -210,6 +206,34 @@ class ThickWrapNode(Node):
                 raise ConfigError(
                     f'{k} is not a parameter (the block {head} has: {", ".join(known)})'
                 )
+
+    # ------------------------------------------------------------ the hot path
+    def _serve_hot_path(self, qos: QoSProfile, contour_rate_hz: float) -> None:
+        """
+        Serve the samples, the excitations and the timers on the reader's one thread.
+
+        Nothing of the per-sample work is left to the executor, whose wait-set rebuild at
+        every timer tick costs milliseconds of interpreter time on a small machine; it
+        serves the parameter services and clock jumps only.
+        """
+        # muscle -> FastChannel, rebuilt when its channel is replaced; compiled here, not on
+        # the first sample (tens of ms)
+        self._fast = {m: FastChannel(mu.channel) for m, mu in self.muscles.items()}
+        for fast in self._fast.values():
+            fast.warm_up()
+        self._torque_message = JointState()  # reused (publish copies it)
+        self._bone_cache = None
+        self.reader = SampleReader(self, JointState, 'joint_states', self._on_joint_state, qos)
+        for m, mu in self.muscles.items():
+            self.reader.add_subscription(
+                Float64, f'{m}/excitation', lambda msg, mu=mu: self._on_excitation(mu, msg), 10
+            )
+        self._contour_timer = self.reader.add_timer(1.0 / contour_rate_hz, self._on_contour)
+        self.reader.add_timer(1.0, self._on_diagnostics)
+
+    def _set_contour_rate(self, rate_hz: float) -> None:
+        self.reader.remove_timer(self._contour_timer)
+        self._contour_timer = self.reader.add_timer(1.0 / rate_hz, self._on_contour)
 
     def _channel(self, cfg: MuscleSpec) -> MuscleChannel:
         ch = cfg.channel(self.integrator, self.max_joint_velocity)
@@ -293,10 +317,7 @@ class ThickWrapNode(Node):
             self.stamp_source = node.get('stamp_source', self.stamp_source)
             self.max_joint_velocity = node.get('max_joint_velocity', self.max_joint_velocity)
         if 'contour_rate_hz' in node:
-            self.destroy_timer(self._contour_timer)
-            self._contour_timer = self.create_timer(
-                1.0 / node['contour_rate_hz'], self._on_contour
-            )
+            self._set_contour_rate(node['contour_rate_hz'])
         for prm in params:
             self.get_logger().info(f'parameter {prm.name} set to {prm.value!r}')
 
@@ -356,14 +377,26 @@ class ThickWrapNode(Node):
         with self._lock:
             readings = []
             for mu in self.muscles.values():
-                readings.append(conversion.answer(mu.channel, js, t, mu.excitation))
-                self._publish(mu, readings[-1], stamp)
+                r, pose = self._answer(mu, js, t)
+                readings.append(r)
+                self._publish(mu, r, stamp, pose)
         if all(r.ok for r in readings):
             self.torque_pub.publish(
-                conversion.to_joint_torque(readings, stamp, self.frame_id, self.model.joint.name)
+                conversion.to_joint_torque(
+                    readings, stamp, self.frame_id, self.model.joint.name, self._torque_message
+                )
             )
 
-    def _publish(self, mu: MuscleIO, r: Reading, stamp) -> None:
+    def _answer(self, mu: MuscleIO, js: conversion.JointSample, t: float):
+        """Return (reading, pose) of one sample: the compiled step, or the channel itself."""
+        if js.error:
+            return mu.channel.refuse(t, js.error, mu.excitation), None
+        fast = self._fast.get(mu.cfg.name)
+        if fast is None or fast.channel is not mu.channel:  # new, or new parameters
+            fast = self._fast[mu.cfg.name] = FastChannel(mu.channel)
+        return fast.step(t, js.position, js.velocity, mu.excitation)
+
+    def _publish(self, mu: MuscleIO, r: Reading, stamp, pose=None) -> None:
         name = mu.cfg.name
         if r.restarted and not self.restart_warned:
             self.get_logger().warn(
@@ -374,7 +407,7 @@ class ThickWrapNode(Node):
         if r.ok:
             mu.solves += 1
             mu.last_status = 'OK'
-            mu.latest = (stamp, r.sample, mu.channel.model)
+            mu.latest = (stamp, pose, r.theta, r.moment_arm, mu.channel.model)
             out = conversion.to_state(r, stamp, self.frame_id, name, mu.ok_message)
         else:
             mu.failures += 1
@@ -393,9 +426,11 @@ class ThickWrapNode(Node):
             if latest is None or latest is mu.latest_published:
                 continue
             mu.latest_published = latest
-            stamp, smp, model = latest
+            stamp, pose, theta, moment_arm, model = latest
             try:
-                c = model.contour(smp.pose)
+                if isinstance(pose, np.ndarray):  # a pose row of the compiled step
+                    pose = pose_of(pose, theta, model.drive.o)
+                c = model.contour(pose)
             except (SolveError, ArithmeticError, ValueError) as exc:
                 self.get_logger().warn(
                     f'{mu.cfg.name}: contour failed: {exc}', throttle_duration_sec=5.0
@@ -404,13 +439,20 @@ class ThickWrapNode(Node):
             msg = conversion.to_contour(stamp, self.frame_id, mu.cfg.name, c)
             mu.contour_pub.publish(msg)
             header = msg.header
-            scene.append((k, msg, mu.cfg.joint.centre, smp.pose.i, smp.moment_arm))
+            scene.append((k, msg, mu.cfg.joint.centre, pose.i, moment_arm))
             if self.rerun is not None:
                 t = stamp.sec + 1e-9 * stamp.nanosec
-                self.rerun.contour(mu.cfg.name, t, c, mu.cfg.joint.centre, smp.pose.i)
+                self.rerun.contour(mu.cfg.name, t, c, mu.cfg.joint.centre, pose.i)
         if scene:
             bone = next(iter(self.muscles.values())).channel.model.surface
-            self.markers_pub.publish(conversion.to_markers(header, bone_outline(bone), scene))
+            self.markers_pub.publish(conversion.to_markers(header, self._bone_points(bone), scene))
+
+    def _bone_points(self, surface) -> list:
+        """Return the bone outline as Points, built once per surface (which parameters change)."""
+        cached = self._bone_cache
+        if cached is None or cached[0] is not surface:
+            cached = self._bone_cache = (surface, conversion.points(bone_outline(surface)))
+        return cached[1]
 
     def _on_diagnostics(self) -> None:
         arr = DiagnosticArray()
@@ -445,6 +487,33 @@ class ThickWrapNode(Node):
             self.rerun = None
 
 
+def spin_until_signal(node: Node) -> None:
+    """
+    Spin the node's executor on a thread of its own until a signal or a shutdown.
+
+    The executor only serves services and clock jumps (the reader serves the rest), so it
+    may sleep for minutes in its wait set; the main thread waits in ``join``, where a
+    signal's KeyboardInterrupt (SIGINT, and SIGTERM by ``ros_init``) is raised at once.
+    """
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+
+    def spin():
+        name_os_thread('executor')
+        try:
+            executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    thread = threading.Thread(target=spin, name='executor', daemon=True)
+    thread.start()
+    try:
+        thread.join()
+    finally:
+        executor.shutdown(timeout_sec=5.0)
+        thread.join(timeout=5.0)
+
+
 def main(args=None) -> int:
     ros_init.init(args)
     node = None
@@ -455,7 +524,7 @@ def main(args=None) -> int:
         # the collector's full passes, which otherwise stall a 1 kHz stream for tens of ms.
         gc.freeze()
         node.reader.start()
-        rclpy.spin(node)
+        spin_until_signal(node)
     except ConfigError as exc:
         print(f'thickwrap_node: invalid parameter: {exc}', file=sys.stderr)
         code = 2
