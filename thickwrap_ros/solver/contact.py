@@ -19,14 +19,16 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-from scipy.optimize import brentq, minimize_scalar
+from scipy.optimize import brentq
 
 from .drives import HumerusDrive
 from .pose import Model, Pose, SolveError
+from .strand_gap import strand_gap
 
 #: Samples along the straight muscle before the minimum gap is refined.
 GAP_SAMPLES = 64
+#: Refinement of the closest approach: to GAP_XATOL times the strand length.
+GAP_XATOL = 1e-12
 #: A gap above -GAP_TOL * l0 counts as not cutting into the surface.
 GAP_TOL = 1e-9
 
@@ -52,24 +54,12 @@ def _check_strain(model: Model, eps: float) -> None:
 
 def gap(model: Model, o, i, eps: float) -> tuple[float, float, float]:
     """(gap, s at closest approach, sigma of the closest surface point) of the straight muscle."""
-    length = math.dist(o, i)
-    ex, ey = (i[0] - o[0]) / length, (i[1] - o[1]) / length
-    px, py = ey, -ex
-
-    def dist(s):
-        b = model.profile.at(s, eps).b
-        return model.surface.closest(o[0] + s * ex - b * px, o[1] + s * ey - b * py)
-
-    s_grid = np.linspace(0.0, length, GAP_SAMPLES)
-    d_grid = [dist(s)[0] for s in s_grid]
-    k = int(np.argmin(d_grid))
-    lo, hi = s_grid[max(k - 1, 0)], s_grid[min(k + 1, GAP_SAMPLES - 1)]
-    res = minimize_scalar(
-        lambda s: dist(s)[0], bounds=(lo, hi), method='bounded', options={'xatol': 1e-12 * length}
+    surf = model.surface
+    o = (float(o[0]), float(o[1]))
+    i = (float(i[0]), float(i[1]))
+    return strand_gap(
+        surf.a1, surf.a2, *model.profile.kernel_args, o, i, float(eps), GAP_SAMPLES, GAP_XATOL
     )
-    s_min = float(res.x) if res.fun < d_grid[k] else float(s_grid[k])
-    d, sigma = dist(s_min)
-    return d, s_min, sigma
 
 
 def straight(model: Model, p: float) -> tuple[Pose, float]:

@@ -18,8 +18,7 @@ import math
 from typing import NamedTuple
 
 from .kernel import ellipse_frame
-
-CLOSEST_MAX_ITER = 50
+from .strand_gap import closest_on_ellipse
 
 
 class Frame(NamedTuple):
@@ -99,22 +98,9 @@ class Ellipse(Surface):
         return (x / self.a1) ** 2 + (y / self.a2) ** 2 <= 1.0
 
     def closest(self, x: float, y: float) -> tuple[float, float]:
-        # Newton on f(sigma) = |p - x_Q(sigma)|^2 / 2 from the point's elliptic angle:
-        # f' = -(p - x_Q) . x_Q', f'' = |x_Q'|^2 - (p - x_Q) . x_Q''.
-        a1, a2 = self.a1, self.a2
-        s = math.atan2(y / a2, x / a1)
-        for _ in range(CLOSEST_MAX_ITER):
-            c, n = math.cos(s), math.sin(s)
-            dx, dy = x - a1 * c, y - a2 * n
-            f1 = dx * a1 * n - dy * a2 * c
-            speed2 = (a1 * n) ** 2 + (a2 * c) ** 2
-            f2 = speed2 + dx * a1 * c + dy * a2 * n
-            step = f1 / (f2 if f2 > 0.0 else speed2)  # Gauss-Newton where f'' <= 0
-            s -= step
-            if abs(step) < 1e-14:
-                break
-        d = math.hypot(x - a1 * math.cos(s), y - a2 * math.sin(s))
-        return (-d if self.contains(x, y) else d), s
+        # Newton on f(sigma) = |p - x_Q(sigma)|^2 / 2 from the point's elliptic angle
+        # (strand_gap.closest_on_ellipse, compiled: the free strand's gap calls it ~90 times)
+        return closest_on_ellipse(self.a1, self.a2, float(x), float(y))
 
     def segment_clears(self, p, q) -> bool:
         # in the affine image the surface is the unit circle: compare the segment's distance
