@@ -1,5 +1,6 @@
 """The compiled fast path against the scipy reference path, and the path without numba."""
 
+import dataclasses
 import json
 import math
 import os
@@ -11,8 +12,8 @@ import pytest
 
 from thickwrap_ros import validation as v
 from thickwrap_ros.config import load_muscles
-from thickwrap_ros.solver import kernel, wrap
-from thickwrap_ros.solver.pose import SolveError
+from thickwrap_ros.solver import constraints, fast, kernel, pose as pose_mod, wrap
+from thickwrap_ros.solver.pose import Model, SolveError
 from thickwrap_ros.solver.surface import Ellipse
 from thickwrap_ros.solver.tracker import Tracker
 
@@ -120,3 +121,56 @@ def test_compiled_newton_fails_like_python_newton():
                 newton(guess, 0.5, max_iter=iters)
             messages.append(str(err.value))
         assert messages[0] == messages[1]
+
+
+def _status_and_messages(model, guess, theta, profile=None, max_iter=None):
+    """Status of the compiled Newton, and what each iteration raises, from one start."""
+    prof = profile or model.profile
+    settings = (model.tol * prof.l0, max_iter or model.max_iter, wrap.MAX_WRAP_SIGMA,
+                pose_mod.MIN_DAMPING)  # fmt: skip
+    status = fast.newton(model.surface, prof, model.drive, theta, guess, settings).status
+    messages = []
+    for newton in (model.newton_compiled, model.newton_python):
+        with pytest.raises(SolveError) as err:
+            newton(guess, theta, profile, max_iter)
+        messages.append(str(err.value))
+    return status, messages
+
+
+@pytest.mark.skipif(not kernel.JIT, reason='the compiled Newton needs numba')
+def test_compiled_and_python_newton_both_find_a_singular_jacobian():
+    # The thin string (profile scaled to b = 0) with O on the x axis, started at sigma_A = 0:
+    # there x_Q = (a1, 0), e_t = (0, 1) and e_C = e_t, so d_c = (x_Q - O) . e_C = 0 exactly,
+    # and the row dg2A/dz = (tan a - a_s d_c, -|x_Q'| sin a + phi' d_c, 0, b_eps - a_eps d_c)
+    # of Eq. (6.34) is zero: G_z is singular at the start.
+    base = load_muscles()[0].model('fast')
+    a1 = base.surface.a1
+    drive = dataclasses.replace(base.drive, o=(2.0 * a1, 0.0))
+    model = Model(base.surface, base.profile, drive, integrator='fast')
+    assert model.compiled_newton
+    thin = base.profile.scaled(0.0)
+    guess = np.array([a1, 0.0, 0.5, 0.0])  # s_OA = |x_Q(0) - O|
+    ev = constraints.evaluate(model.surface, thin, drive, guess, 0.5, 'fast')
+    assert np.all(ev.G_z[1] == 0.0) and max(abs(ev.g)) > model.tol * thin.l0
+    status, messages = _status_and_messages(model, guess, 0.5, profile=thin)
+    assert status == fast.NEWTON_SINGULAR
+    assert messages == ['singular constraint Jacobian'] * 2
+
+
+@pytest.mark.skipif(not kernel.JIT, reason='the compiled Newton needs numba')
+@pytest.mark.parametrize('max_iter', [1, 2])
+def test_compiled_and_python_newton_both_stop_at_the_iteration_cap(max_iter):
+    # Newton converges quadratically: from 1e-3 off, max|g| ~ 1e-4 l0 falls to about 1e-8 l0
+    # after one step and 1e-16 l0 after two, so a cap of 1 stops it short of NEWTON_TOL;
+    # from 3e-2 off (three or four steps needed) a cap of 2 does too.
+    model = load_muscles()[0].model('fast')
+    theta = 0.5
+    pose = model.solve(theta)
+    rng = np.random.default_rng(7)
+    guess = pose.z * (1.0 + (1e-3 if max_iter == 1 else 3e-2) * rng.normal(size=4))
+    assert model.newton_python(guess, theta)[2] > max_iter  # converges without the cap
+    status, messages = _status_and_messages(model, guess, theta, max_iter=max_iter)
+    assert status == fast.NEWTON_NOT_CONVERGED
+    assert messages[0] == messages[1]
+    assert messages[0].startswith('Newton did not converge')
+    assert messages[0].endswith(f'after {max_iter} iterations')

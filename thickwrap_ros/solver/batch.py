@@ -10,7 +10,7 @@ inside one numba call (``_trajectory``):
 - first-order activation dynamics (``muscle.Activation``, exact for a held excitation);
 - the tracker's warm update of a wrapped pose (``tracker.Tracker._warm``): the predictor
   z_prev + dz/dtheta (theta - theta_prev) and the compiled Newton corrector
-  ``kernel.humerus_newton`` on Eq. (6.33)-(6.36);
+  ``fast.newton_of`` on Eq. (6.33)-(6.36);
 - the velocity level dz/dtheta = -G_z^-1 G_p (Eq. 6.45, 6.51), the moment arm
   r = -dl/dtheta = -l0 deps/dtheta, the length rate -r theta_dot, the wrap angle and the
   line-of-action arm (``pose.Model.pose``, ``tracker.line_of_action_moment_arm``);
@@ -28,13 +28,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from . import kernel, tracker as tracker_mod, wrap
+from . import fast, kernel, pose as pose_mod, tracker as tracker_mod, wrap
 from .channel import MuscleChannel
+from .drives import humerus_ends
 from .muscle import FL_COEFFS, FV_COEFFS, PASSIVE_E0, PASSIVE_KPE
 from .pose import Pose
+from .surface import ellipse_contains, Frame
+from .thickness import ProfilePoint
 
 #: Per-sample outputs of ``_trajectory`` (columns of ``out``), named as ``Reading`` fields.
 OUT_FIELDS = (
@@ -48,6 +52,38 @@ NPOSE = 20
 #: Channel state vector: have_last, last_t, last_theta, a, have_pose, p_prev, z (4), dz (4).
 NSTATE = 14
 
+
+class Solver(NamedTuple):
+    """The model as ``fast.newton_of`` takes it (each field a plain-tuple bundle)."""
+
+    surf: tuple  # Ellipse.kernel_args
+    prof: tuple  # Profile.kernel_args
+    fixed: tuple  # wrap.FIXED_SETTINGS (kernel.FixedStep)
+    drive: tuple  # HumerusDrive.kernel_args
+    newton: tuple  # fast.NewtonSettings of the tracker's warm correction
+
+
+class Limits(NamedTuple):
+    """The channel's and the tracker's acceptance rules."""
+
+    min_angle: float  # [rad]
+    max_angle: float  # [rad]
+    max_jump: float  # largest warm-started angle step [rad]
+    max_v: float  # largest joint speed [rad/s]
+    residual_limit: float  # max|g| <= residual_limit * l0
+    o_inside: bool  # the origin lies inside the surface (every sample OUT_OF_RANGE)
+
+
+class Hill(NamedTuple):
+    """The Hill model's constants (``_muscle_force``)."""
+
+    hill: np.ndarray  # F_max, l_opt, l_ts, pennation, v_max, tau_act, tau_deact
+    fl: np.ndarray  # force-length Gaussians (3, 4)
+    fv: np.ndarray  # force-velocity coefficients (4,)
+    kpe: float  # passive shape factor
+    e0: float  # passive strain at F_max
+
+
 _FL = np.array(FL_COEFFS, dtype=float)
 _FV = np.array(FV_COEFFS, dtype=float)
 
@@ -58,8 +94,10 @@ def available() -> bool:
 
 
 @kernel.jit
-def _muscle_force(a, length, rate, hill, fl, fv, kpe, e0):
+def _muscle_force(a, length, rate, muscle):
     """``muscle.muscle_force``, same formulas: (F, F_passive, l~) along the tendon."""
+    mu = Hill(*muscle)
+    hill, fl, fv, kpe, e0 = mu.hill, mu.fl, mu.fv, mu.kpe, mu.e0
     f_max, l_opt, l_ts, penn, v_max = hill[0], hill[1], hill[2], hill[3], hill[4]
     along = length - l_ts
     if along <= 0.0:
@@ -87,13 +125,17 @@ def _muscle_force(a, length, rate, hill, fl, fv, kpe, e0):
 
 
 @kernel.jit
-def _trajectory(
-    t, theta, theta_dot, u, usable, k0, state, out, poses,
-    a1, a2, c0, c1, c2, l0, stretch, nu, scale, o, j, length_ji, offset,
-    tol, max_iter, max_wrap, max_step, min_den, A, B, C,
-    min_angle, max_angle, max_jump, max_v, residual_limit, o_inside, hill, fl, fv, kpe, e0,
-):  # fmt: skip
-    """Answer samples k0, k0 + 1, ... until one needs the channel; return its index."""
+def _trajectory(t, theta, theta_dot, u, usable, k0, state, out, poses, solver, limits, muscle):
+    """
+    Answer samples k0, k0 + 1, ... until one needs the channel; return its index.
+
+    ``solver``, ``limits``, ``muscle``: plain tuples in the order of ``Solver``, ``Limits``
+    and ``Hill``.
+    """
+    sv, lim, mu = Solver(*solver), Limits(*limits), Hill(*muscle)
+    l0 = sv.prof[3]  # Profile.kernel_args: (c0, c1, c2, l0, ...)
+    j = sv.drive[1]  # HumerusDrive.kernel_args: (O, J, |JI|, offset)
+    hill = mu.hill
     n = t.shape[0]
     have_last = state[0] != 0.0
     last_t, last_theta, a = state[1], state[2], state[3]
@@ -107,7 +149,7 @@ def _trajectory(
     while k < n:
         tk, th, uk, vk = t[k], theta[k], u[k], theta_dot[k]
         # ---- MuscleChannel.step: stream rules
-        if not usable[k] or o_inside or not math.isfinite(tk):
+        if not usable[k] or lim.o_inside or not math.isfinite(tk):
             break
         if have_last and not tk > last_t:
             break  # a repeat (BAD_INPUT) or a restart
@@ -120,7 +162,7 @@ def _trajectory(
             vel = vk
         else:
             break
-        if abs(vel) > max_v:
+        if abs(vel) > lim.max_v:
             break
         # ---- Activation.step
         act = a
@@ -130,22 +172,20 @@ def _trajectory(
                 tau = hill[5] if uc > a else hill[6]
                 act = uc + (a - uc) * math.exp(-dt / tau)
         # ---- Tracker.try_update / update / _warm, in contact only
-        if not (min_angle <= th <= max_angle):
+        if not (lim.min_angle <= th <= lim.max_angle):
             break
-        ip, di = kernel.humerus_ends(j, length_ji, offset, th)
-        if (ip[0] / a1) ** 2 + (ip[1] / a2) ** 2 <= 1.0:
+        ip, di = humerus_ends(sv.drive, th)
+        if ellipse_contains(sv.surf, ip[0], ip[1]):
             break  # insertion inside the surface: OUT_OF_RANGE
-        if not have_pose or abs(th - p_prev) > max_jump:
+        if not have_pose or abs(th - p_prev) > lim.max_jump:
             break  # cold solve
         guess = z_prev + (th - p_prev) * dz_prev
-        res = kernel.humerus_newton(
-            a1, a2, c0, c1, c2, l0, stretch, nu, scale, o, j, length_ji, offset, th, guess,
-            tol, max_iter, max_wrap, max_step, min_den, A, B, C,
-        )  # fmt: skip
-        if res[0] != kernel.WRAP_OK:
+        res = fast.newton_of(sv.surf, sv.prof, sv.fixed, sv.drive, th, guess, sv.newton)
+        if res.status != kernel.WRAP_OK:
             break  # warm failure: the channel's cold solve takes over
-        z, g, G_z, G_p, w = res[2], res[3], res[4], res[5], res[6]
-        fa_, fb_, pb_ = res[7], res[9], res[10]  # frames at A and B, profile point at B
+        z, g, G_z, G_p, w = res.z, res.g, res.G_z, res.G_p, res.wrap
+        # frames at A and B, profile point at B (wrap.Wrap's order)
+        fa_, fb_, pb_ = Frame(*w[6]), Frame(*w[8]), ProfilePoint(*w[9])
         # ---- Model.pose: velocity level and derived geometry
         for q in range(4):
             rhs[q, 0] = -G_p[q]
@@ -162,12 +202,12 @@ def _trajectory(
         sa, sb, eps = z[1], z[2], z[3]
         if sb < sa:
             break  # lift-off
-        d = math.atan2(fa_[4] * fb_[5] - fa_[5] * fb_[4], fa_[4] * fb_[4] + fa_[5] * fb_[5])
+        d = math.atan2(fa_.nx * fb_.ny - fa_.ny * fb_.nx, fa_.nx * fb_.nx + fa_.ny * fb_.ny)
         wrap_angle = d + two_pi * round(((sb - sa) - d) / two_pi)
-        e_x = pb_[2] * fb_[2] + pb_[3] * fb_[4]
-        e_y = pb_[2] * fb_[3] + pb_[3] * fb_[5]
-        rb_x = fb_[0] + pb_[0] * (pb_[2] * fb_[4] - pb_[3] * fb_[2])
-        rb_y = fb_[1] + pb_[0] * (pb_[2] * fb_[5] - pb_[3] * fb_[3])
+        e_x = pb_.cos_a * fb_.tx + pb_.sin_a * fb_.nx
+        e_y = pb_.cos_a * fb_.ty + pb_.sin_a * fb_.ny
+        rb_x = fb_.x + pb_.b * (pb_.cos_a * fb_.nx - pb_.sin_a * fb_.tx)
+        rb_y = fb_.y + pb_.b * (pb_.cos_a * fb_.ny - pb_.sin_a * fb_.ty)
         length = l0 * (1.0 + eps)
         dlength = l0 * (0.0 + 1.0 * dz[3])
         residual = max(abs(g[0]), abs(g[1]), abs(g[2]), abs(g[3]))
@@ -180,10 +220,10 @@ def _trajectory(
             and math.isfinite(residual)
         ):  # fmt: skip
             break
-        if residual > residual_limit * l0:
+        if residual > lim.residual_limit * l0:
             break
         # ---- the Hill model
-        force, passive, l_norm = _muscle_force(act, length, rate, hill, fl, fv, kpe, e0)
+        force, passive, l_norm = _muscle_force(act, length, rate, muscle)
         torque = force * r
         if not (
             math.isfinite(force) and math.isfinite(passive) and math.isfinite(torque)
@@ -205,7 +245,7 @@ def _trajectory(
         for q in range(4):
             pr[q] = z[q]
             pr[4 + q] = dz[q]
-        pr[8], pr[9], pr[10], pr[11] = w[0], residual, res[1], wrap_angle
+        pr[8], pr[9], pr[10], pr[11] = w[0], residual, res.iterations, wrap_angle
         pr[12], pr[13], pr[14], pr[15] = ip[0], ip[1], e_x, e_y
         pr[16], pr[17], pr[18], pr[19] = rb_x, rb_y, length, dlength
         k += 1
@@ -256,18 +296,22 @@ def _state_of(ch: MuscleChannel) -> np.ndarray:
 
 
 def _settings(ch: MuscleChannel) -> tuple:
-    """Return the model's and the channel's constants in ``_trajectory``'s order."""
+    """Return the (Solver, Limits, Hill) bundles of ``_trajectory``, as plain tuples."""
     model, tr, hill = ch.model, ch.tracker, ch.hill
-    d = model.drive
     prof = model.profile
-    o_inside = model.surface.contains(*d.o)
-    return (
-        model.surface.a1, model.surface.a2, *prof.kernel_args, tuple(map(float, d.o)),
-        tuple(map(float, d.j)), float(d.length_ji), float(d.offset),
-        model.tol * prof.l0, tracker_mod.WARM_MAX_ITER, wrap.MAX_WRAP_SIGMA,
-        *wrap.FIXED_SETTINGS,
+    newton = fast.NewtonSettings(
+        model.tol * prof.l0, tracker_mod.WARM_MAX_ITER, wrap.MAX_WRAP_SIGMA, pose_mod.MIN_DAMPING
+    )
+    solver = Solver(
+        model.surface.kernel_args, prof.kernel_args, wrap.FIXED_SETTINGS,
+        model.drive.kernel_args, tuple(newton),
+    )  # fmt: skip
+    limits = Limits(
         float(tr.min_angle), float(tr.max_angle), float(tr.max_jump),
-        float(ch.max_joint_velocity), tracker_mod.RESIDUAL_LIMIT, bool(o_inside),
+        float(ch.max_joint_velocity), tracker_mod.RESIDUAL_LIMIT,
+        bool(model.surface.contains(*model.drive.o)),
+    )  # fmt: skip
+    muscle = Hill(
         np.array([
             hill.max_isometric_force, hill.optimal_fiber_length, hill.tendon_slack_length,
             hill.pennation_angle, hill.max_contraction_velocity,
@@ -275,6 +319,7 @@ def _settings(ch: MuscleChannel) -> tuple:
         ]),
         _FL, _FV, PASSIVE_KPE, PASSIVE_E0,
     )  # fmt: skip
+    return tuple(solver), tuple(limits), tuple(muscle)
 
 
 def compiled_ok(ch: MuscleChannel) -> bool:

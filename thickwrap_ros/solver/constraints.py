@@ -34,7 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import kernel
+from . import fast, kernel
 from . import wrap as wrap_mod
 from .surface import Surface
 from .thickness import Profile
@@ -71,26 +71,9 @@ def evaluate(
     """
     s_oa, sig_a, sig_b, q = (float(v) for v in z)
     ds = drive.evaluate(p, q)
-    dd = ds.do_dp + ds.do_dq + ds.di_dp + ds.di_dq + (ds.deps_dp, ds.deps_dq)
     if wrap_mod.choose(method, surface) == wrap_mod.FAST:
-        g, G_z, G_p, w = wrap_mod.fast_constraints(
-            surface, profile, s_oa, sig_a, sig_b, ds.eps, ds.o, ds.i, dd
-        )
+        g, G_z, G_p, w = fast.constraints(surface, profile, s_oa, sig_a, sig_b, ds)
         return Evaluation(g, G_z, G_p, w, ds.eps, ds)
     w = wrap_mod.integrate(surface, profile, sig_a, sig_b, s_oa, ds.eps, method)
-    sob = (w.ds_ob_ds_oa, -w.f_a * w.ds_ob_ds_oa, w.f_b, w.kappa_eps)
-    g, G_z, G_p = kernel.constraint_system(
-        tuple(w.frame_a),
-        tuple(w.point_a),
-        tuple(w.frame_b),
-        tuple(w.point_b),
-        s_oa,
-        w.s_ob,
-        ds.eps,
-        profile.l0,
-        ds.o,
-        ds.i,
-        sob,
-        dd,
-    )
+    g, G_z, G_p = kernel.constraint_system(w.kernel_args, s_oa, profile.l0, ds.kernel_args)
     return Evaluation(g, G_z, G_p, w, ds.eps, ds)

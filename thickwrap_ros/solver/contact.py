@@ -29,6 +29,10 @@ from .pose import Model, Pose, SolveError
 GAP_SAMPLES = 64
 #: A gap above -GAP_TOL * l0 counts as not cutting into the surface.
 GAP_TOL = 1e-9
+#: The closest approach along the straight muscle is refined to GAP_S_TOL * its length.
+GAP_S_TOL = 1e-12
+#: A touchdown or lift-off is located to TRANSITION_TOL in the driver (rad for the humerus).
+TRANSITION_TOL = 1e-12
 
 
 class OutOfRange(SolveError):
@@ -65,7 +69,10 @@ def gap(model: Model, o, i, eps: float) -> tuple[float, float, float]:
     k = int(np.argmin(d_grid))
     lo, hi = s_grid[max(k - 1, 0)], s_grid[min(k + 1, GAP_SAMPLES - 1)]
     res = minimize_scalar(
-        lambda s: dist(s)[0], bounds=(lo, hi), method='bounded', options={'xatol': 1e-12 * length}
+        lambda s: dist(s)[0],
+        bounds=(lo, hi),
+        method='bounded',
+        options={'xatol': GAP_S_TOL * length},
     )
     s_min = float(res.x) if res.fun < d_grid[k] else float(s_grid[k])
     d, sigma = dist(s_min)
@@ -137,4 +144,4 @@ def solve(model: Model, p: float, guess=None) -> Pose:
 
 def locate_transition(model: Model, p0: float, p1: float) -> float:
     """Driver value between p0 and p1 where the straight muscle's gap crosses zero."""
-    return brentq(lambda p: straight(model, p)[1], p0, p1, xtol=1e-12)
+    return brentq(lambda p: straight(model, p)[1], p0, p1, xtol=TRANSITION_TOL)

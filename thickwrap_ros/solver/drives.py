@@ -19,10 +19,11 @@ The constraints of Eq. (6.33)-(6.36) have four equations. Three unknowns are alw
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 import math
 from typing import NamedTuple
 
-from .kernel import humerus_ends
+from .jit import jit
 
 Vec = tuple[float, float]
 
@@ -38,8 +39,41 @@ class DriveState(NamedTuple):
     deps_dp: float
     deps_dq: float
 
+    @property
+    def kernel_args(self) -> tuple:
+        """Return the state as a plain tuple of floats, as the compiled functions take it."""
+        return (
+            _floats(self.o), _floats(self.do_dp), _floats(self.do_dq),
+            _floats(self.i), _floats(self.di_dp), _floats(self.di_dq),
+            float(self.eps), float(self.deps_dp), float(self.deps_dq),
+        )  # fmt: skip
+
+
+def _floats(v) -> Vec:
+    return (float(v[0]), float(v[1]))
+
 
 ZERO: Vec = (0.0, 0.0)
+
+
+@jit
+def humerus_ends(drive, theta):
+    """
+    I and dI/dtheta of the humerus drive ``drive`` = ``HumerusDrive.kernel_args`` at theta.
+
+    I = J + d (-sin theta, -cos theta) + o (cos theta, -sin theta), d = |JI| along the
+    humeral axis, o = ``offset`` perpendicular to it, and
+    dI/dtheta = d (-cos theta, sin theta) + o (-sin theta, -cos theta). The offset terms are
+    added last, so o = 0 gives the same floating-point numbers as I = J + d (-sin, -cos).
+    Compiled, so that the fast path calls it at no cost.
+    """
+    _, j, length_ji, offset = drive
+    c = math.cos(theta)
+    s = math.sin(theta)
+    return (
+        (j[0] - length_ji * s + offset * c, j[1] - length_ji * c - offset * s),
+        (-length_ji * c - offset * s, length_ji * s - offset * c),
+    )
 
 
 def _unit(v: Vec, name: str) -> Vec:
@@ -79,11 +113,21 @@ class HumerusDrive:
     offset: float = 0.0
     unknown_name = 'strain'
 
+    @cached_property
+    def kernel_args(self) -> tuple:
+        """(O, J, |JI|, offset) as floats: the drive as ``humerus_ends`` takes it."""
+        return (
+            (float(self.o[0]), float(self.o[1])),
+            (float(self.j[0]), float(self.j[1])),
+            float(self.length_ji),
+            float(self.offset),
+        )
+
     def insertion(self, theta: float) -> Vec:
-        return humerus_ends(self.j, self.length_ji, self.offset, theta)[0]
+        return humerus_ends(self.kernel_args, theta)[0]
 
     def evaluate(self, p: float, q: float) -> DriveState:
-        i, di = humerus_ends(self.j, self.length_ji, self.offset, p)
+        i, di = humerus_ends(self.kernel_args, p)
         return DriveState(self.o, ZERO, ZERO, i, di, ZERO, q, 0.0, 1.0)
 
 

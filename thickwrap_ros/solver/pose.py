@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from . import constraints, kernel, wrap
+from . import constraints, fast, kernel, wrap
 from .drives import HumerusDrive
 from .surface import Surface
 from .thickness import Profile
@@ -26,6 +26,9 @@ from .thickness import Profile
 #: Newton stops when max|g| <= NEWTON_TOL * l0.
 NEWTON_TOL = 1e-12
 NEWTON_MAX_ITER = 30
+#: Smallest damping factor of the Newton line search: the step is halved while max|g| does
+#: not decrease, and taken as it is once the factor is below this.
+MIN_DAMPING = 1e-3
 #: Smallest thickness-continuation step before a cold solve gives up.
 MIN_CONTINUATION_STEP = 1.0 / 256
 CONTINUATION_STEPS = 4
@@ -104,7 +107,7 @@ class Model:
     @property
     def compiled_newton(self) -> bool:
         """
-        Tell whether ``newton`` runs as one compiled call (``kernel.humerus_newton``).
+        Tell whether ``newton`` runs as one compiled call (``fast.newton``).
 
         That is the fast path on an ellipse with the humerus drive.
         """
@@ -122,47 +125,18 @@ class Model:
     def newton_compiled(
         self, z0, p: float, profile: Profile | None = None, max_iter: int | None = None
     ):
-        """``newton_python``'s iteration in one call of ``kernel.humerus_newton``."""
+        """``newton_python``'s iteration in one compiled call (``fast.newton``)."""
         prof = profile or self.profile
-        d = self.drive
-        out = kernel.humerus_newton(
-            self.surface.a1,
-            self.surface.a2,
-            *prof.kernel_args,
-            tuple(d.o),
-            tuple(d.j),
-            d.length_ji,
-            d.offset,
-            float(p),
-            np.array(z0, dtype=float),
-            self.tol * prof.l0,
-            max_iter or self.max_iter,
-            wrap.MAX_WRAP_SIGMA,
-            *wrap.FIXED_SETTINGS,
-        )
-        status, its, z, g, G_z, G_p, w, fa, pa, fb, pb = out
-        if status == kernel.NEWTON_BAD_START:
-            try:
-                wrap.raise_for_status(its, w[0], z[2] - z[1])
-            except ArithmeticError as exc:
-                raise SolveError(f'starting point outside the model: {exc}') from exc
-        if status == kernel.NEWTON_SINGULAR:
-            raise SolveError('singular constraint Jacobian')
-        if status == kernel.NEWTON_LEFT_DOMAIN:
-            raise SolveError('Newton step left the domain of the model')
-        if status == kernel.NEWTON_NOT_CONVERGED:
-            raise SolveError(
-                f'Newton did not converge: max|g| = {_norm(g):.3e} after {its} iterations'
-            )
-        ev = constraints.Evaluation(
-            g,
-            G_z,
-            G_p,
-            wrap.from_kernel(w, fa, pa, fb, pb),
-            float(z[3]),
-            d.evaluate(p, float(z[3])),
-        )
-        return z, ev, its
+        cap = max_iter or self.max_iter
+        # a fast.NewtonSettings, as the plain tuple the compiled call takes
+        settings = (self.tol * prof.l0, cap, wrap.MAX_WRAP_SIGMA, MIN_DAMPING)
+        res = fast.newton(self.surface, prof, self.drive, p, z0, settings)
+        message = fast.failure(res)
+        if message is not None:
+            raise SolveError(message)
+        ds = res.drive_state
+        ev = constraints.Evaluation(res.g, res.G_z, res.G_p, res.wrap, ds.eps, ds)
+        return res.z, ev, res.iterations
 
     def newton_python(
         self, z0, p: float, profile: Profile | None = None, max_iter: int | None = None
@@ -176,7 +150,8 @@ class Model:
         except (ArithmeticError, ValueError) as exc:
             raise SolveError(f'starting point outside the model: {exc}') from exc
         norm = _norm(ev.g)
-        for it in range(1, (max_iter or self.max_iter) + 1):
+        cap = max_iter or self.max_iter
+        for it in range(1, cap + 1):
             if norm <= tol:
                 return z, ev, it - 1
             dz = _solve(ev.G_z, -ev.g)
@@ -190,17 +165,15 @@ class Model:
                     nt = _norm(evt.g)
                 except (ArithmeticError, ValueError):
                     nt = math.inf
-                if nt < norm or step < 1e-3:
+                if nt < norm or step < MIN_DAMPING:
                     break
                 step *= 0.5
             if not math.isfinite(nt):
                 raise SolveError('Newton step left the domain of the model')
             z, ev, norm = zt, evt, nt
         if norm <= tol:
-            return z, ev, self.max_iter
-        raise SolveError(
-            f'Newton did not converge: max|g| = {norm:.3e} after {self.max_iter} iterations'
-        )
+            return z, ev, cap
+        raise SolveError(f'Newton did not converge: max|g| = {norm:.3e} after {cap} iterations')
 
     # --------------------------------------------------------------- cold solve
     def thin_guess(self, p: float, q_guess: float | None = None) -> np.ndarray:

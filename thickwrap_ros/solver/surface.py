@@ -17,9 +17,11 @@ from dataclasses import dataclass
 import math
 from typing import NamedTuple
 
-from .kernel import ellipse_frame
+from .jit import jit
 
+#: Newton iterations of ``Ellipse.closest``, and the sigma step [rad] below which it stops.
 CLOSEST_MAX_ITER = 50
+CLOSEST_STEP_TOL = 1e-14
 
 
 class Frame(NamedTuple):
@@ -35,6 +37,41 @@ class Frame(NamedTuple):
     rho: float  # curvature radius (Eq. 3.24)
     drho: float  # d rho / d sigma (Eq. 3.59, corrected)
     dphi: float  # d phi / d sigma = speed / rho = J_phi_sigma (Eq. 3.21, 3.25, 4.2)
+
+
+# ---- the compiled twin of ``Ellipse``: plain tuples in, plain tuples out, so numba can
+# compile them and compiled callers pay nothing. ``surf`` is ``Ellipse.kernel_args``; a
+# compiled caller names the fields of a returned frame with ``Frame(*fr)``.
+
+
+@jit
+def ellipse_frame(surf, sigma):
+    """Return the fields of ``Frame`` (a plain tuple, same order) on the ellipse surf at sigma."""
+    a1, a2 = surf
+    c = math.cos(sigma)
+    s = math.sin(sigma)
+    lam2 = a1 * a1 * s * s + a2 * a2 * c * c
+    lam = math.sqrt(lam2)
+    ab = a1 * a2
+    return (
+        a1 * c,
+        a2 * s,
+        -a1 * s / lam,
+        a2 * c / lam,
+        a2 * c / lam,
+        a1 * s / lam,
+        lam,
+        lam2 * lam / ab,
+        3.0 * (a1 * a1 - a2 * a2) * s * c * lam / ab,
+        ab / lam2,
+    )
+
+
+@jit
+def ellipse_contains(surf, x, y):
+    """Tell whether (x, y) lies inside the ellipse surf (or on it)."""
+    a1, a2 = surf
+    return (x / a1) ** 2 + (y / a2) ** 2 <= 1.0
 
 
 class Surface:
@@ -92,11 +129,16 @@ class Ellipse(Surface):
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f'Ellipse.{name} must be a finite number > 0, got {v!r}')
 
+    @property
+    def kernel_args(self) -> tuple:
+        """(a1, a2): the ellipse as the compiled functions take it (``ellipse_frame``)."""
+        return (float(self.a1), float(self.a2))
+
     def frame(self, sigma: float) -> Frame:
-        return Frame(*ellipse_frame(self.a1, self.a2, float(sigma)))
+        return Frame(*ellipse_frame((self.a1, self.a2), float(sigma)))
 
     def contains(self, x: float, y: float) -> bool:
-        return (x / self.a1) ** 2 + (y / self.a2) ** 2 <= 1.0
+        return ellipse_contains((self.a1, self.a2), x, y)
 
     def closest(self, x: float, y: float) -> tuple[float, float]:
         # Newton on f(sigma) = |p - x_Q(sigma)|^2 / 2 from the point's elliptic angle:
@@ -111,7 +153,7 @@ class Ellipse(Surface):
             f2 = speed2 + dx * a1 * c + dy * a2 * n
             step = f1 / (f2 if f2 > 0.0 else speed2)  # Gauss-Newton where f'' <= 0
             s -= step
-            if abs(step) < 1e-14:
+            if abs(step) < CLOSEST_STEP_TOL:
                 break
         d = math.hypot(x - a1 * math.cos(s), y - a2 * math.sin(s))
         return (-d if self.contains(x, y) else d), s

@@ -30,11 +30,18 @@ All of these are checked against central finite differences in the tests.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 import math
 from typing import NamedTuple
 
-from .kernel import profile_point, STRETCH_AREA, STRETCH_NONE, STRETCH_POISSON
+from .jit import jit
 
+#: A profile whose unstretched thickness dips below -THICKNESS_ROUNDING * l0 is refused;
+#: above it, a negative value is rounding of a thickness that reaches 0.
+THICKNESS_ROUNDING = 1e-12
+
+#: Codes of the contraction models in the compiled functions (``Profile.kernel_args``).
+STRETCH_NONE, STRETCH_AREA, STRETCH_POISSON = 0, 1, 2
 NO_CONTRACTION = 'none'
 AREA = 'area'
 POISSON = 'poisson'
@@ -54,6 +61,44 @@ class ProfilePoint(NamedTuple):
     b_e: float  # d b / d eps at fixed s
     a_e: float  # d alpha / d eps at fixed s
     a_se: float  # d^2 alpha / ds d eps
+
+
+@jit
+def profile_point(prof, s, eps):
+    """
+    Return the fields of ``ProfilePoint`` (a plain tuple, same order) at (s, eps).
+
+    ``prof`` is ``Profile.kernel_args``; b = scale g(eps) B(s/(1+eps)) with the derivatives of
+    the module docstring. Compiled, so that the fast path calls it at no cost; a compiled
+    caller names the fields with ``ProfilePoint(*p)``.
+    """
+    c0, c1, c2, l0, stretch, nu, scale = prof
+    k = 1.0 + eps
+    u = s / k
+    if stretch == STRETCH_POISSON:
+        g, dg = 1.0 - nu * eps, -nu
+    elif stretch == STRETCH_AREA:
+        g, dg = 1.0 - 2.0 * nu * eps / k, -2.0 * nu / (k * k)
+    else:
+        g, dg = 1.0, 0.0
+    g *= scale
+    dg *= scale
+    B = c0 + u * (c1 + u * c2)
+    B1 = c1 + 2.0 * c2 * u
+    B2 = 2.0 * c2
+    b = g * B
+    bs = g * B1 / k
+    bss = g * B2 / (k * k)
+    be = dg * B - g * u * B1 / k
+    bse = dg * B1 / k - g * (u * B2 + B1) / (k * k)
+    bsse = dg * B2 / (k * k) - g * 2.0 * B2 / (k * k * k)
+    w = 1.0 + bs * bs
+    a_s = bss / w
+    a_ss = -2.0 * bs * bss * bss / (w * w)  # B''' = 0 for quadratic shapes
+    a_e = bse / w
+    a_se = bsse / w - 2.0 * bs * bse * bss / (w * w)
+    ca = 1.0 / math.sqrt(w)
+    return (b, bs, ca, bs * ca, a_s, a_ss, be, a_e, a_se)
 
 
 @dataclass(frozen=True)
@@ -89,8 +134,8 @@ class Profile:
             raise ValueError(f'Profile.nu must lie in [0, 0.5], got {self.nu!r}')
         if (
             min(self.unstretched(0.0), self.unstretched(self.l0), self.unstretched(self._vertex()))
-            < -1e-12 * self.l0
-        ):  # rounding allowed
+            < -THICKNESS_ROUNDING * self.l0
+        ):
             raise ValueError('Profile thickness must be >= 0 along the whole muscle')
 
     def _vertex(self) -> float:
@@ -112,9 +157,9 @@ class Profile:
             return -1.0, 1.0 / self.nu
         return -1.0, math.inf
 
-    @property
+    @cached_property
     def kernel_args(self) -> tuple:
-        """(c0, c1, c2, l0, stretch code, nu, scale) for the kernels of ``kernel.py``."""
+        """(c0, c1, c2, l0, stretch code, nu, scale): the profile as ``profile_point`` takes it."""
         return (
             self.c0,
             self.c1,
@@ -127,7 +172,7 @@ class Profile:
 
     def at(self, s: float, eps: float) -> ProfilePoint:
         """b, alpha and their derivatives at centerline coordinate s, strain eps."""
-        return ProfilePoint(*profile_point(*self.kernel_args, float(s), float(eps)))
+        return ProfilePoint(*profile_point(self.kernel_args, float(s), float(eps)))
 
 
 def cone(b_start: float, tan_alpha0: float, l0: float) -> Profile:

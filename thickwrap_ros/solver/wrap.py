@@ -31,8 +31,8 @@ from scipy.integrate import solve_ivp
 from scipy.integrate._ivp import dop853_coefficients as _dop853
 
 from . import kernel
-from .surface import Ellipse, Frame, Surface
-from .thickness import Profile, ProfilePoint
+from .surface import Ellipse, Surface
+from .thickness import Profile
 
 #: Relative and absolute tolerances of the inner integration (absolute in units of l0).
 INNER_RTOL = 1e-12
@@ -50,8 +50,9 @@ FIXED_MAX_STEP = 0.1
 _A = np.ascontiguousarray(_dop853.A[: _dop853.N_STAGES, : _dop853.N_STAGES])
 _B = np.ascontiguousarray(_dop853.B)
 _C = np.ascontiguousarray(_dop853.C[: _dop853.N_STAGES])
-#: (max step, smallest denominator, A, B, C): the fixed-step settings the kernels take.
-FIXED_SETTINGS = (FIXED_MAX_STEP, MIN_DENOMINATOR, _A, _B, _C)
+#: The fixed-step settings the compiled kernels take, a plain tuple in the order of
+#: ``kernel.FixedStep`` (max step, smallest denominator, A, B, C).
+FIXED_SETTINGS = tuple(kernel.FixedStep(FIXED_MAX_STEP, MIN_DENOMINATOR, _A, _B, _C))
 
 REFERENCE, FAST, AUTO = 'reference', 'fast', 'auto'
 
@@ -70,45 +71,25 @@ def choose(method: str, surface: Surface) -> str:
 def fixed_steps(surface: Ellipse, profile: Profile, sigma_a, sigma_b, s_oa, eps, n=None):
     """(s_OB, kappa_eps, kappa_v) by ``kernel.erk_wrap`` in n steps (default: FIXED_MAX_STEP)."""
     if n is None:
-        n = _steps(sigma_a, sigma_b)
+        n = fixed_step_count(sigma_a, sigma_b)
     s, z, kv, status = kernel.erk_wrap(
-        surface.a1,
-        surface.a2,
-        *profile.kernel_args,
+        surface.kernel_args,
+        profile.kernel_args,
+        FIXED_SETTINGS,
         float(sigma_a),
         float(sigma_b),
         float(s_oa),
         float(eps),
         int(n),
-        MIN_DENOMINATOR,
-        _A,
-        _B,
-        _C,
     )
-    raise_for_status(status, s)
+    if status != kernel.WRAP_OK:
+        raise ArithmeticError(kernel.wrap_message(status, s))
     return s, z, kv
 
 
-def _steps(sigma_a, sigma_b) -> int:
+def fixed_step_count(sigma_a, sigma_b) -> int:
+    """Count the steps of at most FIXED_MAX_STEP from sigma_A to sigma_B (at least one)."""
     return max(1, math.ceil(abs(sigma_b - sigma_a) / FIXED_MAX_STEP))
-
-
-def raise_for_status(status: int, s: float, arc: float = math.nan) -> None:
-    """
-    Raise ArithmeticError with the reason of a kernel WRAP_* status (nothing for WRAP_OK).
-
-    s is the last centerline coordinate, arc = sigma_B - sigma_A.
-    """
-    if status == kernel.WRAP_ARC:
-        _check_arc(0.0, arc, MAX_WRAP_SIGMA)
-    if status != kernel.WRAP_OK:
-        raise ArithmeticError(
-            {
-                kernel.WRAP_LEFT_MUSCLE: f'wrapped centerline s = {s:.6g} leaves the muscle',
-                kernel.WRAP_BAD_DENOMINATOR: '1 + b dalpha/ds <= 0 (Eq. 6.48)',
-                kernel.WRAP_NOT_FINITE: 'inner integration produced a non-finite value',
-            }[status]
-        )
 
 
 class Rates(NamedTuple):
@@ -125,17 +106,22 @@ def rates(surface: Surface, profile: Profile, sigma: float, s: float, eps: float
 
 
 def _rates_at(fr, p, s) -> Rates:
-    r = kernel.rates_from(fr.rho, fr.drho, fr.dphi, *p)
-    if not r[5] > MIN_DENOMINATOR:
+    r = kernel.Rates(*kernel.rates_from(tuple(fr), tuple(p)))
+    if not r.den > MIN_DENOMINATOR:
         raise ArithmeticError(
-            f'1 + b dalpha/ds = {r[5]:.3g} <= 0 at s = {s:.6g}: the profile '
+            f'1 + b dalpha/ds = {r.den:.3g} <= 0 at s = {s:.6g}: the profile '
             'curves faster than the wrap can follow (Eq. 6.48)'
         )
     return Rates(*r[:5])
 
 
 class Wrap(NamedTuple):
-    """Result of one inner integration."""
+    """
+    Result of one inner integration.
+
+    The compiled functions (``kernel.constraint_system``, ``fast.py``) take and return it as
+    a plain tuple in this order, with the frames and profile points as plain tuples.
+    """
 
     s_ob: float  # s at sigma_B
     kappa_eps: float  # partial s_OB / partial eps at fixed (s_OA, sigma_A, sigma_B)
@@ -148,8 +134,17 @@ class Wrap(NamedTuple):
     frame_b: object  # surface Frame at sigma_B
     point_b: object  # ProfilePoint at (s_OB, eps)
 
+    @property
+    def kernel_args(self) -> tuple:
+        """Return this result as the plain tuple the compiled functions take."""
+        return (
+            *self[:6],
+            tuple(self.frame_a), tuple(self.point_a), tuple(self.frame_b), tuple(self.point_b),
+        )  # fmt: skip
 
-def _check_arc(sigma_a, sigma_b, max_wrap):
+
+def check_arc(sigma_a, sigma_b, max_wrap=MAX_WRAP_SIGMA):
+    """Raise ArithmeticError when sigma_B - sigma_A lies outside (-max_wrap, max_wrap)."""
     # A negative arc (sigma_B < sigma_A) is the analytic continuation of the wrap past
     # lift-off; the solver uses its sign to detect that the muscle has left the surface.
     if not abs(sigma_b - sigma_a) < max_wrap:
@@ -176,7 +171,7 @@ def integrate(
     eighth-order Runge-Kutta) or 'auto'. ``max_wrap`` bounds sigma_B - sigma_A; a spiral
     (section 3.2.3) may pass it.
     """
-    _check_arc(sigma_a, sigma_b, max_wrap)
+    check_arc(sigma_a, sigma_b, max_wrap)
     fa, pa = surface.frame(sigma_a), profile.at(s_oa, eps)
     ra = _rates_at(fa, pa, s_oa)
     if sigma_b == sigma_a:
@@ -194,49 +189,6 @@ def integrate(
     return Wrap(s_ob, kappa_eps, kappa_v, pull, ra.f, rb.f, fa, pa, fb, pb)
 
 
-def fast_constraints(
-    surface: Ellipse,
-    profile: Profile,
-    s_oa: float,
-    sigma_a: float,
-    sigma_b: float,
-    eps: float,
-    o,
-    i,
-    drive,
-) -> tuple:
-    """
-    Return (g, G_z, G_p, Wrap) of ``constraints.evaluate`` from one compiled call.
-
-    The fast path only (``kernel.wrap_constraints``).
-    """
-    _check_arc(sigma_a, sigma_b, MAX_WRAP_SIGMA)
-    status, g, G_z, G_p, w, fa, pa, fb, pb = kernel.wrap_constraints(
-        surface.a1,
-        surface.a2,
-        *profile.kernel_args,
-        float(s_oa),
-        float(sigma_a),
-        float(sigma_b),
-        float(eps),
-        _steps(sigma_a, sigma_b),
-        MIN_DENOMINATOR,
-        _A,
-        _B,
-        _C,
-        o,
-        i,
-        drive,
-    )
-    raise_for_status(status, w[0])
-    return g, G_z, G_p, from_kernel(w, fa, pa, fb, pb)
-
-
-def from_kernel(w, fa, pa, fb, pb) -> Wrap:
-    """Wrap from the tuples of ``kernel.wrap_constraints``."""
-    return Wrap(*w, Frame(*fa), ProfilePoint(*pa), Frame(*fb), ProfilePoint(*pb))
-
-
 def s_along(
     surface: Surface,
     profile: Profile,
@@ -249,7 +201,7 @@ def s_along(
     max_wrap: float = MAX_WRAP_SIGMA,
 ) -> np.ndarray:
     """s(sigma) at n equally spaced sigmas from sigma_A to sigma_B."""
-    _check_arc(sigma_a, sigma_b, max_wrap)
+    check_arc(sigma_a, sigma_b, max_wrap)
     sig = np.linspace(sigma_a, sigma_b, n)
     if sigma_b == sigma_a:
         return np.full(n, float(s_oa))
