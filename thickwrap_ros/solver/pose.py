@@ -131,9 +131,8 @@ class Model:
         # a fast.NewtonSettings, as the plain tuple the compiled call takes
         settings = (self.tol * prof.l0, cap, wrap.MAX_WRAP_SIGMA, MIN_DAMPING)
         res = fast.newton(self.surface, prof, self.drive, p, z0, settings)
-        message = fast.failure(res)
-        if message is not None:
-            raise SolveError(message)
+        if res.status != fast.WRAP_OK:
+            raise SolveError(fast.failure(res))
         ds = res.drive_state
         ev = constraints.Evaluation(res.g, res.G_z, res.G_p, res.wrap, ds.eps, ds)
         return res.z, ev, res.iterations

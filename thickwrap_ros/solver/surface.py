@@ -14,6 +14,7 @@ drho/dsigma and dphi/dsigma (Eq. 3.10, 3.21, 3.24-3.25, 4.1-4.2).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 import math
 from typing import NamedTuple
 
@@ -129,16 +130,16 @@ class Ellipse(Surface):
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f'Ellipse.{name} must be a finite number > 0, got {v!r}')
 
-    @property
+    @cached_property
     def kernel_args(self) -> tuple:
         """(a1, a2): the ellipse as the compiled functions take it (``ellipse_frame``)."""
         return (float(self.a1), float(self.a2))
 
     def frame(self, sigma: float) -> Frame:
-        return Frame(*ellipse_frame((self.a1, self.a2), float(sigma)))
+        return Frame(*ellipse_frame(self.kernel_args, float(sigma)))
 
     def contains(self, x: float, y: float) -> bool:
-        return ellipse_contains((self.a1, self.a2), x, y)
+        return ellipse_contains(self.kernel_args, x, y)
 
     def closest(self, x: float, y: float) -> tuple[float, float]:
         # Newton on f(sigma) = |p - x_Q(sigma)|^2 / 2 from the point's elliptic angle:
