@@ -20,8 +20,7 @@ from scipy.optimize import minimize_scalar
 from thickwrap_ros.solver import contact
 from thickwrap_ros.solver.drives import HumerusDrive
 from thickwrap_ros.solver.pose import Model
-from thickwrap_ros.solver.strand_gap import closest_on_ellipse
-from thickwrap_ros.solver.surface import Ellipse
+from thickwrap_ros.solver.surface import Ellipse, ellipse_closest
 from thickwrap_ros.solver.thickness import deltoid_parabola
 
 
@@ -85,7 +84,7 @@ def test_compiled_gap_equals_scipy_bounded_search(a1, ratio, bmax, ox, oy, theta
 def test_closest_point_is_a_foot_of_the_normal(x, y):
     """The closest point lies on the ellipse and p - x_Q is normal to it (Eq. 3.10)."""
     a1, a2 = 0.042, 0.03
-    d, s = closest_on_ellipse(a1, a2, x, y)
+    d, s = ellipse_closest((a1, a2), x, y)
     qx, qy = a1 * math.cos(s), a2 * math.sin(s)
     tx, ty = -a1 * math.sin(s), a2 * math.cos(s)
     assert abs((x - qx) * tx + (y - qy) * ty) < 1e-15

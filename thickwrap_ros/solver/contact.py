@@ -27,10 +27,12 @@ from .strand_gap import strand_gap
 
 #: Samples along the straight muscle before the minimum gap is refined.
 GAP_SAMPLES = 64
-#: Refinement of the closest approach: to GAP_XATOL times the strand length.
-GAP_XATOL = 1e-12
 #: A gap above -GAP_TOL * l0 counts as not cutting into the surface.
 GAP_TOL = 1e-9
+#: The closest approach along the straight muscle is refined to GAP_S_TOL * its length.
+GAP_S_TOL = 1e-12
+#: A touchdown or lift-off is located to TRANSITION_TOL in the driver (rad for the humerus).
+TRANSITION_TOL = 1e-12
 
 
 class OutOfRange(SolveError):
@@ -58,7 +60,7 @@ def gap(model: Model, o, i, eps: float) -> tuple[float, float, float]:
     o = (float(o[0]), float(o[1]))
     i = (float(i[0]), float(i[1]))
     return strand_gap(
-        surf.a1, surf.a2, *model.profile.kernel_args, o, i, float(eps), GAP_SAMPLES, GAP_XATOL
+        surf.kernel_args, model.profile.kernel_args, o, i, float(eps), GAP_SAMPLES, GAP_S_TOL
     )
 
 
@@ -127,4 +129,4 @@ def solve(model: Model, p: float, guess=None) -> Pose:
 
 def locate_transition(model: Model, p0: float, p1: float) -> float:
     """Driver value between p0 and p1 where the straight muscle's gap crosses zero."""
-    return brentq(lambda p: straight(model, p)[1], p0, p1, xtol=1e-12)
+    return brentq(lambda p: straight(model, p)[1], p0, p1, xtol=TRANSITION_TOL)

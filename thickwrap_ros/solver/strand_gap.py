@@ -5,8 +5,8 @@ The gap of a free straight strand over an ellipse, in one compiled call.
 r(s) - b(s) e_perp comes to the surface: the smallest signed distance over s in [0, l],
 where it is reached, and the surface point there. It samples ``samples`` points along the
 strand and refines the smallest with a bounded Brent search. Each distance is a Newton
-solve for the closest point of the ellipse (``surface.Ellipse.closest``), and b(s) is the
-stretched profile (``kernel.profile_point``), so one gap takes about 90 closest-point
+solve for the closest point of the ellipse (``surface.ellipse_closest``), and b(s) is the
+stretched profile (``thickness.profile_point``), so one gap takes about 90 closest-point
 solves.
 
 In Python that costs 0.5-0.7 ms per sample: a muscle off the bone (the supraspinatus and
@@ -24,12 +24,10 @@ import math
 
 import numpy as np
 
-from .kernel import jit, profile_point
+from .jit import jit
+from .surface import ellipse_closest
+from .thickness import profile_point
 
-#: Newton iterations of the closest point, and the step below which it stops
-#: (as ``surface.Ellipse.closest``).
-CLOSEST_MAX_ITER = 50
-CLOSEST_STEP_TOL = 1e-14
 #: scipy's sqrt(machine epsilon) and golden section of ``_minimize_scalar_bounded``.
 SQRT_EPS = math.sqrt(2.2e-16)
 GOLDEN_MEAN = 0.5 * (3.0 - math.sqrt(5.0))
@@ -38,43 +36,23 @@ BRENT_MAX_EVALS = 500
 
 
 @jit
-def closest_on_ellipse(a1, a2, x, y):
-    """
-    (signed distance, elliptic angle sigma) of the ellipse point closest to (x, y).
-
-    Newton on f(sigma) = |p - x_Q(sigma)|^2 / 2 from the point's elliptic angle, with
-    f' = -(p - x_Q) . x_Q' and f'' = |x_Q'|^2 - (p - x_Q) . x_Q'' (x_Q of Eq. 3.10);
-    Gauss-Newton where f'' <= 0. The distance is negative for a point inside.
-    """
-    s = math.atan2(y / a2, x / a1)
-    for _ in range(CLOSEST_MAX_ITER):
-        c, n = math.cos(s), math.sin(s)
-        dx, dy = x - a1 * c, y - a2 * n
-        f1 = dx * a1 * n - dy * a2 * c
-        speed2 = (a1 * n) ** 2 + (a2 * c) ** 2
-        f2 = speed2 + dx * a1 * c + dy * a2 * n
-        step = f1 / (f2 if f2 > 0.0 else speed2)  # Gauss-Newton where f'' <= 0
-        s -= step
-        if abs(step) < CLOSEST_STEP_TOL:
-            break
-    d = math.hypot(x - a1 * math.cos(s), y - a2 * math.sin(s))
-    inside = (x / a1) ** 2 + (y / a2) ** 2 <= 1.0
-    return (-d if inside else d), s
+def _boundary_distance(surf, prof, o, e, p, eps, s):
+    b = profile_point(prof, s, eps)[0]
+    return ellipse_closest(surf, o[0] + s * e[0] - b * p[0], o[1] + s * e[1] - b * p[1])
 
 
 @jit
-def _boundary_distance(a1, a2, c0, c1, c2, l0, stretch, nu, scale, o, e, p, eps, s):
-    b = profile_point(c0, c1, c2, l0, stretch, nu, scale, s, eps)[0]
-    return closest_on_ellipse(a1, a2, o[0] + s * e[0] - b * p[0], o[1] + s * e[1] - b * p[1])
+def strand_gap(surf, prof, o, i, eps, samples, xatol_rel):
+    """
+    Return (gap, s at closest approach, sigma there) of the straight strand O -> I.
 
-
-@jit
-def strand_gap(a1, a2, c0, c1, c2, l0, stretch, nu, scale, o, i, eps, samples, xatol_rel):
-    """(gap, s at closest approach, sigma there) of the straight strand O -> I."""
+    ``surf`` and ``prof`` are ``Ellipse.kernel_args`` and ``Profile.kernel_args``; the
+    closest approach is refined to ``xatol_rel`` times the strand length.
+    """
     length = math.hypot(i[0] - o[0], i[1] - o[1])
     e = ((i[0] - o[0]) / length, (i[1] - o[1]) / length)
     p = (e[1], -e[0])
-    args = (a1, a2, c0, c1, c2, l0, stretch, nu, scale, o, e, p, eps)
+    args = (surf, prof, o, e, p, eps)
     grid = np.linspace(0.0, length, samples)
     k, best = 0, math.inf
     for j in range(samples):

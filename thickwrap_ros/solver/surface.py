@@ -14,11 +14,15 @@ drho/dsigma and dphi/dsigma (Eq. 3.10, 3.21, 3.24-3.25, 4.1-4.2).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 import math
 from typing import NamedTuple
 
-from .kernel import ellipse_frame
-from .strand_gap import closest_on_ellipse
+from .jit import jit
+
+#: Newton iterations of ``Ellipse.closest``, and the sigma step [rad] below which it stops.
+CLOSEST_MAX_ITER = 50
+CLOSEST_STEP_TOL = 1e-14
 
 
 class Frame(NamedTuple):
@@ -34,6 +38,66 @@ class Frame(NamedTuple):
     rho: float  # curvature radius (Eq. 3.24)
     drho: float  # d rho / d sigma (Eq. 3.59, corrected)
     dphi: float  # d phi / d sigma = speed / rho = J_phi_sigma (Eq. 3.21, 3.25, 4.2)
+
+
+# ---- the compiled twin of ``Ellipse``: plain tuples in, plain tuples out, so numba can
+# compile them and compiled callers pay nothing. ``surf`` is ``Ellipse.kernel_args``; a
+# compiled caller names the fields of a returned frame with ``Frame(*fr)``.
+
+
+@jit
+def ellipse_frame(surf, sigma):
+    """Return the fields of ``Frame`` (a plain tuple, same order) on the ellipse surf at sigma."""
+    a1, a2 = surf
+    c = math.cos(sigma)
+    s = math.sin(sigma)
+    lam2 = a1 * a1 * s * s + a2 * a2 * c * c
+    lam = math.sqrt(lam2)
+    ab = a1 * a2
+    return (
+        a1 * c,
+        a2 * s,
+        -a1 * s / lam,
+        a2 * c / lam,
+        a2 * c / lam,
+        a1 * s / lam,
+        lam,
+        lam2 * lam / ab,
+        3.0 * (a1 * a1 - a2 * a2) * s * c * lam / ab,
+        ab / lam2,
+    )
+
+
+@jit
+def ellipse_contains(surf, x, y):
+    """Tell whether (x, y) lies inside the ellipse surf (or on it)."""
+    a1, a2 = surf
+    return (x / a1) ** 2 + (y / a2) ** 2 <= 1.0
+
+
+@jit
+def ellipse_closest(surf, x, y):
+    """
+    Return (signed distance, sigma) of the point of the ellipse surf closest to (x, y).
+
+    Newton on f(sigma) = |p - x_Q(sigma)|^2 / 2 from the point's elliptic angle, with
+    f' = -(p - x_Q) . x_Q' and f'' = |x_Q'|^2 - (p - x_Q) . x_Q'' (x_Q of Eq. 3.10), and
+    Gauss-Newton where f'' <= 0. The distance is negative for a point inside.
+    """
+    a1, a2 = surf
+    s = math.atan2(y / a2, x / a1)
+    for _ in range(CLOSEST_MAX_ITER):
+        c, n = math.cos(s), math.sin(s)
+        dx, dy = x - a1 * c, y - a2 * n
+        f1 = dx * a1 * n - dy * a2 * c
+        speed2 = (a1 * n) ** 2 + (a2 * c) ** 2
+        f2 = speed2 + dx * a1 * c + dy * a2 * n
+        step = f1 / (f2 if f2 > 0.0 else speed2)  # Gauss-Newton where f'' <= 0
+        s -= step
+        if abs(step) < CLOSEST_STEP_TOL:
+            break
+    d = math.hypot(x - a1 * math.cos(s), y - a2 * math.sin(s))
+    return (-d if ellipse_contains(surf, x, y) else d), s
 
 
 class Surface:
@@ -91,16 +155,21 @@ class Ellipse(Surface):
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f'Ellipse.{name} must be a finite number > 0, got {v!r}')
 
+    @cached_property
+    def kernel_args(self) -> tuple:
+        """(a1, a2): the ellipse as the compiled functions take it (``ellipse_frame``)."""
+        return (float(self.a1), float(self.a2))
+
     def frame(self, sigma: float) -> Frame:
-        return Frame(*ellipse_frame(self.a1, self.a2, float(sigma)))
+        return Frame(*ellipse_frame(self.kernel_args, float(sigma)))
 
     def contains(self, x: float, y: float) -> bool:
-        return (x / self.a1) ** 2 + (y / self.a2) ** 2 <= 1.0
+        return ellipse_contains(self.kernel_args, x, y)
 
     def closest(self, x: float, y: float) -> tuple[float, float]:
-        # Newton on f(sigma) = |p - x_Q(sigma)|^2 / 2 from the point's elliptic angle
-        # (strand_gap.closest_on_ellipse, compiled: the free strand's gap calls it ~90 times)
-        return closest_on_ellipse(self.a1, self.a2, float(x), float(y))
+        # Newton on f(sigma) = |p - x_Q(sigma)|^2 / 2 (ellipse_closest, compiled: the free
+        # strand's gap calls it about 90 times a sample)
+        return ellipse_closest(self.kernel_args, float(x), float(y))
 
     def segment_clears(self, p, q) -> bool:
         # in the affine image the surface is the unit circle: compare the segment's distance
