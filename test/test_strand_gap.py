@@ -24,6 +24,10 @@ from thickwrap_ros.solver.surface import Ellipse, ellipse_closest
 from thickwrap_ros.solver.thickness import deltoid_parabola
 
 
+#: A strand cutting in deeper than this [m] is compared by the sign of its gap only.
+DEEP = 1e-3
+
+
 def python_closest(a1, a2, x, y):
     s = math.atan2(y / a2, x / a1)
     for _ in range(50):
@@ -73,6 +77,12 @@ def test_compiled_gap_equals_scipy_bounded_search(a1, ratio, bmax, ox, oy, theta
     got = contact.gap(model, (ox, oy), i, eps)
     want = scipy_gap(model, (ox, oy), i, eps)
     length = math.dist((ox, oy), i)
+    if min(got[0], want[0]) < -DEEP:
+        # cutting deep in: from a point inside the ellipse the closest boundary point is not
+        # unique near the medial axis, and a last-bit difference may pick another local
+        # one; the solver uses only the sign of such a gap (the muscle cuts in)
+        assert got[0] < 0.0 and want[0] < 0.0
+        return
     assert got[0] == pytest.approx(want[0], rel=1e-12, abs=1e-15)  # gap [m]
     # where the gap has its minimum, it is flat: rounding in the last bit of d(s) moves the
     # minimiser by up to sqrt(machine epsilon) of the length, and the surface angle with it
