@@ -232,6 +232,17 @@ def bounds_for(spec: mf.MuscleSpec, key: str, rest_length: float | None = None) 
         why = ('within 1 cm of the head centre: the centre of rotation stays within a few mm '
                'of it (Poppen and Walker 1976)')
         return [Bound(-0.01, 0.01, why), Bound(-0.01, 0.01, why)]
+    if key == 'joint.rhythm':
+        return [
+            Bound(
+                0.55,
+                1.0,
+                'glenohumeral share of humerothoracic elevation: 2/3 (2:1 rhythm, Inman et '
+                'al. 1944, J Bone Joint Surg 26(1):1-30); 0.55-0.75 over 0-120 deg in '
+                'subjects (McClure et al. 2001, J Shoulder Elbow Surg 10(3):269-277); '
+                '1: no scapular rotation',
+            )
+        ]
     if key.startswith(spec.surface.name + '.'):
         field = key.split('.', 1)[1]
         return [
@@ -435,10 +446,15 @@ class Problem:
         for item in free:
             owner, _, key = item.rpartition('.')
             if owner == 'joint':
-                if key != 'centre':
-                    raise mf.ModelFileError(f'--free: {item} cannot be fitted (joint.centre can)')
+                if key not in ('centre', 'rhythm'):
+                    raise mf.ModelFileError(
+                        f'--free: {item} cannot be fitted (joint.centre and joint.rhythm can)'
+                    )
                 bs = bounds_for(specs[muscles[0]], item)
-                params += [Param('joint', 'centre', k, b) for k, b in enumerate(bs)]
+                if key == 'centre':
+                    params += [Param('joint', 'centre', k, b) for k, b in enumerate(bs)]
+                else:
+                    params.append(Param('joint', 'rhythm', None, bs[0]))
             elif owner in surfaces:
                 fields = [k for k in surfaces[owner].block() if k != 'shape']
                 if key not in fields:
@@ -476,7 +492,8 @@ class Problem:
 
     def _value(self, model: mf.ModelFile, p: Param) -> float:
         if p.owner == 'joint':
-            return float(model.joint.centre[p.index])
+            v = getattr(model.joint, p.key)
+            return float(v[p.index] if p.index is not None else v)
         for s in model.surfaces:
             if s.name == p.owner:
                 return float(s.block()[p.key])
@@ -495,11 +512,14 @@ class Problem:
         """Return the model file with the free values x; every muscle is checked again."""
         joint = self.model.joint
         centre = list(joint.centre)
+        rhythm = joint.rhythm
         surf = {s.name: s.block() for s in self.model.surfaces}
         own = {n: {} for n in self.muscles}
         for p, v in zip(self.params, x):
             v = float(v)
-            if p.owner == 'joint':
+            if p.owner == 'joint' and p.key == 'rhythm':
+                rhythm = v
+            elif p.owner == 'joint':
                 centre[p.index] = v
             elif p.owner in surf:
                 surf[p.owner][p.key] = v
@@ -509,7 +529,7 @@ class Problem:
                 own[p.owner][p.key] = tuple(pt)
             else:
                 own[p.owner][p.key] = v
-        joint = replace(joint, centre=tuple(centre))
+        joint = replace(joint, centre=tuple(centre), rhythm=rhythm)
         surfaces = {}
         for s in self.model.surfaces:
             b = surf[s.name]

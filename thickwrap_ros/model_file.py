@@ -96,6 +96,12 @@ KEYS: dict[str, dict[str, Spec]] = {
         ),
         'min_angle': _d(-math.pi, math.pi, 'smallest valid angle theta [rad]'),
         'max_angle': _d(-math.pi, math.pi, 'largest valid angle theta [rad]'),
+        'rhythm': _d(
+            0.1, 1.0,
+            'share of theta by which the humerus turns against O, J and the surfaces '
+            '(1: theta is the angle against that bone; about 2/3 for humerothoracic '
+            'elevation over a scapula that turns by the rest) [-]; optional, default 1',
+        ),
     },
     '<surface>': {
         'shape': Spec('string', 'ellipse (a1, a2) or circle (radius)', False, choices=SHAPES),
@@ -218,6 +224,7 @@ class Joint:
     centre: tuple
     min_angle: float  # [rad]
     max_angle: float  # [rad]
+    rhythm: float = 1.0  # humerus turn per unit theta [-]
 
 
 @dataclass(frozen=True)
@@ -274,7 +281,11 @@ class MuscleSpec:
 
     def drive(self) -> HumerusDrive:
         return HumerusDrive(
-            self.origin, self.joint.centre, self.insertion_distance, self.insertion_offset
+            self.origin,
+            self.joint.centre,
+            self.insertion_distance,
+            self.insertion_offset,
+            self.joint.rhythm,
         )
 
     def model(self, integrator: str = 'auto') -> Model:
@@ -417,12 +428,12 @@ def _joint(block) -> Joint:
     block = _block('joint', block)
     table = KEYS['joint']
     _refuse_unknown('joint', block, table)
-    v = _require('joint', block, table, table)
+    v = _require('joint', {'rhythm': 1.0, **block}, table, table)
     if v['min_angle'] >= v['max_angle']:
         raise ModelFileError(
             f'joint.min_angle must be < joint.max_angle ({v["min_angle"]} >= {v["max_angle"]})'
         )
-    return Joint(v['name'], v['centre'], v['min_angle'], v['max_angle'])
+    return Joint(v['name'], v['centre'], v['min_angle'], v['max_angle'], v['rhythm'])
 
 
 def _surface(name: str, block) -> SurfaceSpec:
@@ -683,7 +694,8 @@ def dump(mf: ModelFile, header: str = '') -> str:
     j = mf.joint
     lines.append(
         f'    joint: {{name: {j.name}, centre: {_yaml_value(j.centre)}, '
-        f'min_angle: {_yaml_value(j.min_angle)}, max_angle: {_yaml_value(j.max_angle)}}}'
+        f'min_angle: {_yaml_value(j.min_angle)}, max_angle: {_yaml_value(j.max_angle)}'
+        + (f', rhythm: {_yaml_value(j.rhythm)}}}' if j.rhythm != 1.0 else '}')
     )
     lines.append(f'    surfaces: {_yaml_value([s.name for s in mf.surfaces])}')
     for s in mf.surfaces:

@@ -134,7 +134,7 @@ def _trajectory(t, theta, theta_dot, u, usable, k0, state, out, poses, solver, l
     """
     sv, lim, mu = Solver(*solver), Limits(*limits), Hill(*muscle)
     l0 = sv.prof[3]  # Profile.kernel_args: (c0, c1, c2, l0, ...)
-    j = sv.drive[1]  # HumerusDrive.kernel_args: (O, J, |JI|, offset)
+    j = sv.drive[1]  # HumerusDrive.kernel_args: (O, J, |JI|, offset, rhythm)
     hill = mu.hill
     n = t.shape[0]
     have_last = state[0] != 0.0

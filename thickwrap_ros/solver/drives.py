@@ -61,18 +61,21 @@ def humerus_ends(drive, theta):
     """
     I and dI/dtheta of the humerus drive ``drive`` = ``HumerusDrive.kernel_args`` at theta.
 
-    I = J + d (-sin theta, -cos theta) + o (cos theta, -sin theta), d = |JI| along the
-    humeral axis, o = ``offset`` perpendicular to it, and
-    dI/dtheta = d (-cos theta, sin theta) + o (-sin theta, -cos theta). The offset terms are
-    added last, so o = 0 gives the same floating-point numbers as I = J + d (-sin, -cos).
-    Compiled, so that the fast path calls it at no cost.
+    The humerus turns by phi = k theta, k = ``rhythm``, and
+    I = J + d (-sin phi, -cos phi) + o (cos phi, -sin phi), d = |JI| along the humeral
+    axis, o = ``offset`` perpendicular to it, so
+    dI/dtheta = k [d (-cos phi, sin phi) + o (-sin phi, -cos phi)]. The offset terms are
+    added last and k = 1 multiplies exactly, so o = 0, k = 1 gives the same floating-point
+    numbers as I = J + d (-sin theta, -cos theta). Compiled, so that the fast path calls it
+    at no cost.
     """
-    _, j, length_ji, offset = drive
-    c = math.cos(theta)
-    s = math.sin(theta)
+    _, j, length_ji, offset, rhythm = drive
+    phi = rhythm * theta
+    c = math.cos(phi)
+    s = math.sin(phi)
     return (
         (j[0] - length_ji * s + offset * c, j[1] - length_ji * c - offset * s),
-        (-length_ji * c - offset * s, length_ji * s - offset * c),
+        (rhythm * (-length_ji * c - offset * s), rhythm * (length_ji * s - offset * c)),
     )
 
 
@@ -86,22 +89,27 @@ def _unit(v: Vec, name: str) -> Vec:
 @dataclass(frozen=True)
 class HumerusDrive:
     """
-    Drive the insertion I, fixed on the humerus, by the humerus angle theta.
+    Drive the insertion I, fixed on the humerus, by the joint angle theta.
 
-    theta is the angle of the humeral axis J->(axis point) from the downward vertical,
-    positive toward -x (abduction in the thesis frame). The humerus turns rigidly about J
-    by -theta, so the insertion, at distance d = ``length_ji`` along the axis and
-    o = ``offset`` perpendicular to it, is
+    phi = k theta is the angle of the humeral axis J->(axis point) from the downward
+    vertical of the plane that carries O, J and the surface, positive toward -x (abduction
+    in the thesis frame). k = ``rhythm`` is the share of theta by which the humerus turns in
+    that plane: 1 when theta is the angle of the humerus against the bone that carries O
+    (the thesis, section 6.6); about 2/3 when theta is the humerothoracic elevation and the
+    plane is the scapula's, which turns upward by the remaining third (the scapulohumeral
+    rhythm, Inman et al. 1944). The humerus turns rigidly about J by -phi, so the
+    insertion, at distance d = ``length_ji`` along the axis and o = ``offset``
+    perpendicular to it, is
 
-        I(theta)     = J + d (-sin theta, -cos theta) + o (cos theta, -sin theta)
-        dI/dtheta    = d (-cos theta, sin theta) + o (-sin theta, -cos theta)
-        d2I/dtheta2  = -(I - J)
+        I(theta)     = J + d (-sin phi, -cos phi) + o (cos phi, -sin phi)
+        dI/dtheta    = k [d (-cos phi, sin phi) + o (-sin phi, -cos phi)]
+        d2I/dtheta2  = -k^2 (I - J)
 
     o is positive toward +x at theta = 0, the side of the origin O in the thesis frame;
     abduction (theta > 0) swings the arm toward -x, so with the arm hanging -x is lateral
     and an insertion lateral of the humeral axis has o < 0. o = 0 is the thesis'
     I = J + |JI| (-sin theta, -cos theta) of section 6.6, bit for bit. dI/dtheta is
-    (I - J) turned by -90 degrees, so |dI/dtheta| = |JI| = sqrt(d^2 + o^2). Only I and
+    k (I - J) turned by -90 degrees, so |dI/dtheta| = k |JI|, |JI| = sqrt(d^2 + o^2). Only I and
     dI/dtheta enter the constraints (dg_B/dr_I = (e_C, e_C_perp) in Eq. 6.35-6.36 give
     G_p); O is fixed and the strain is the fourth unknown q, so every other drive term
     of ``DriveState`` is 0 or 1.
@@ -111,16 +119,18 @@ class HumerusDrive:
     j: Vec
     length_ji: float
     offset: float = 0.0
+    rhythm: float = 1.0
     unknown_name = 'strain'
 
     @cached_property
     def kernel_args(self) -> tuple:
-        """(O, J, |JI|, offset) as floats: the drive as ``humerus_ends`` takes it."""
+        """(O, J, |JI|, offset, rhythm) as floats: the drive as ``humerus_ends`` takes it."""
         return (
             (float(self.o[0]), float(self.o[1])),
             (float(self.j[0]), float(self.j[1])),
             float(self.length_ji),
             float(self.offset),
+            float(self.rhythm),
         )
 
     def insertion(self, theta: float) -> Vec:
