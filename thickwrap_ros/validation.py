@@ -155,6 +155,10 @@ def scenario_6_5() -> Model:
     )
 
 
+#: Where ``scenario_6_5_free_end_limit`` stops short of s_BI = 0, relative to s_BI(eps_start).
+FREE_END_LAST_GAP = 1e-12
+
+
 def scenario_6_5_free_end_limit(eps_start: float = SCENARIO_6_5_EPS0, steps: int = 8) -> tuple:
     """
     Strain at which the free segment B -> I of section 6.5 vanishes: the root of s_BI(eps).
@@ -162,10 +166,13 @@ def scenario_6_5_free_end_limit(eps_start: float = SCENARIO_6_5_EPS0, steps: int
     s_BI = l0 (1 + eps) - s_OB falls steeply as eps approaches the root (about 200 per unit
     strain) and the model has no solution below it, so the root is found with s_BI as the
     driver: Newton on the four constraints (Eq. 6.33-6.36) together with s_BI = t, unknowns
-    (s_OA, sigma_A, sigma_B, q, eps), continued in t from s_BI(eps_start) down to t = 0 in
-    geometric steps. The extra row of the Jacobian is ds_BI/dz = -ds_OB/dz (the
-    sensitivities of ``constraints.py``) and ds_BI/deps = l0 - kappa_eps. Returns
-    (eps at s_BI = 0, the pose there).
+    (s_OA, sigma_A, sigma_B, q, eps), continued in t from s_BI(eps_start) down in geometric
+    steps. The extra row of the Jacobian is ds_BI/dz = -ds_OB/dz (the sensitivities of
+    ``constraints.py``) and ds_BI/deps = l0 - kappa_eps. The last target is
+    ``FREE_END_LAST_GAP`` s_BI(eps_start), not 0: at s_BI = 0 the wrapped centerline ends exactly at
+    the muscle's end, and the last bit of rounding would decide whether the inner
+    integration leaves the muscle. eps there differs from the root by about
+    t / (ds_BI/deps), some 1e-14. Returns (eps at the root, the pose there).
     """
     model = scenario_6_5()
     l0 = model.profile.l0
@@ -173,7 +180,7 @@ def scenario_6_5_free_end_limit(eps_start: float = SCENARIO_6_5_EPS0, steps: int
     x = np.append(pose.z, pose.p)
     s_bi0 = pose.s_bi
     for k in range(1, steps + 1):
-        t = 0.0 if k == steps else s_bi0 * 10.0 ** (-k)
+        t = s_bi0 * (FREE_END_LAST_GAP if k == steps else 10.0 ** (-k))
         for _ in range(model.max_iter):
             ev = model.evaluate(x[:4], x[4])
             w = ev.wrap
