@@ -169,9 +169,9 @@ def scenario_6_5_free_end_limit(eps_start: float = SCENARIO_6_5_EPS0, steps: int
     (s_OA, sigma_A, sigma_B, q, eps), continued in t from s_BI(eps_start) down in geometric
     steps. The extra row of the Jacobian is ds_BI/dz = -ds_OB/dz (the sensitivities of
     ``constraints.py``) and ds_BI/deps = l0 - kappa_eps. The last target is
-    ``FREE_END_LAST_GAP`` s_BI(eps_start), not 0: at s_BI = 0 the wrapped centerline ends exactly at
-    the muscle's end, and the last bit of rounding would decide whether the inner
-    integration leaves the muscle. eps there differs from the root by about
+    ``FREE_END_LAST_GAP`` s_BI(eps_start), not 0: at s_BI = 0 the wrapped centerline ends
+    exactly at the muscle's end, and the last bit of rounding would decide whether the
+    inner integration leaves the muscle. eps there differs from the root by about
     t / (ds_BI/deps), some 1e-14. Returns (eps at the root, the pose there).
     """
     model = scenario_6_5()
