@@ -147,62 +147,96 @@ def test_joint_fit_recovers_a_shared_head(tmp_path):
         s = fit.sweep(shoulder.muscle(n), np.radians(angles))
         write_target(str(tmp_path / f'{n}.csv'), angles, s.moment_arm, s.length)
         targets[n] = fit.read_target(str(tmp_path / f'{n}.csv'))
-    x0 = x_true + np.array([-4e-4, -5e-4, 5e-4, -5e-4])  # away from the s_BI = 0 edge
+    x0 = x_true + np.array([-4e-4, -5e-4, 5e-4, -5e-4])  # a wrong start
     res = fit.fit_model(shoulder, targets, free, x0=x0, max_nfev=80)
     np.testing.assert_allclose(res.x, x_true, rtol=0, atol=1e-7)
     for n, s in zip(res.muscles, res.sweeps):
         assert fit.errors(s, targets[n]).arm_rms < 1e-7
 
 
-DELTOID_FREE = 'origin,insertion_distance,insertion_offset,b0,bmax,l0,nu'
+#: The last step of the preset's fit: each muscle alone on the preset's head, J and rhythm,
+#: with the keys the targets determine (config/shoulder.yaml, its header).
+PRESET_MUSCLE_FREE = {
+    'middle_deltoid': 'origin,insertion_distance,insertion_offset,bmax',
+    'supraspinatus': 'insertion_distance,insertion_offset',
+}
 
 
-def test_fit_reproduces_the_shoulder_preset_deltoid(tmp_path):
-    """
-    From the preset's deltoid, nudged by 1e-3 relative, ``fit`` returns to it (1e-4, 0.05 mm).
-
-    The deltoid was fitted alone on the preset's head and J (config/shoulder.yaml, its
-    header): its values come back within 1e-4 relative, including the four that rest on
-    an anatomical bound, and its RMS errors within 0.05 mm.
-    """
-    shoulder = mf.load(SHOULDER)
-    n = 'middle_deltoid'
-    target = fit.read_target(TARGETS[n])
-    ref = fit.errors(fit.sweep(shoulder.muscle(n), target.angle), target)
-    prob = fit.Problem.make(shoulder, (n,), DELTOID_FREE.split(','), {n: float(target.length[0])})
-    x_ref = prob.start()
-    lo = np.array([b.low for b in prob.bounds])
-    hi = np.array([b.high for b in prob.bounds])
-    nudged = prob.model_at(np.clip(x_ref * (1.0 - 1e-3 * np.cos(np.arange(len(x_ref)))), lo, hi))
-    assert prob.values_of(nudged) != pytest.approx(x_ref, rel=1e-4)  # the start is off
-    base = tmp_path / 'nudged.yaml'
-    base.write_text(mf.dump(nudged))
-    out = tmp_path / 'fitted.yaml'
+def run_fit(tmp_path, model: mf.ModelFile, n: str, free: str, tag: str) -> mf.ModelFile:
+    base = tmp_path / f'{tag}.yaml'
+    base.write_text(mf.dump(model))
+    out = tmp_path / f'{tag}_fitted.yaml'
     cmd = [sys.executable, '-m', 'thickwrap_ros', 'fit', '--config', str(base), '--muscle', n,
-           '--target', TARGETS[n], '--free', DELTOID_FREE, '--out', str(out)]
+           '--target', TARGETS[n], '--free', free, '--out', str(out)]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert 'RMS' in r.stdout and f'{n}:' in r.stdout
     png = str(out).replace('.yaml', '.png')
     assert os.path.getsize(png) > 10000
     print(f'fit figure: {png}')
-    fitted = mf.load(str(out))
-    x_fit = np.array(prob.values_of(fitted))
+    return mf.load(str(out))
+
+
+def off_values(prob, model, x_ref) -> list:
+    """Return the free values of ``model`` more than 1e-4 relative from x_ref."""
+    x = np.array(prob.values_of(model))
     scale = np.maximum(np.abs(x_ref), 1e-3)
-    rows = zip(prob.names, x_fit, x_ref, scale)
-    bad = [(k, a, b) for k, a, b, c in rows if abs(a - b) > 1e-4 * c]
-    assert not bad
+    return [(k, a, b) for k, a, b, c in zip(prob.names, x, x_ref, scale) if abs(a - b) > 1e-4 * c]
+
+
+@pytest.mark.parametrize('n', sorted(PRESET_MUSCLE_FREE))
+def test_fit_reproduces_the_shoulder_preset(tmp_path, n):
+    """
+    ``fit`` from a preset muscle nudged by 1e-3 relative comes back to its errors (0.05 mm).
+
+    The supraspinatus also comes back to its values within 1e-4 relative. The deltoid's
+    optimum lies on a kink of the cost: the fit puts its lift-off from the head exactly at
+    120 deg, the last target angle, where the arm's slope jumps. Its values come back only
+    to about 1e-3 from there, so for it the test checks that the preset is a fixed point of
+    ``fit`` (values within 1e-4 when started from the preset itself) and that it lifts off
+    at 120 deg.
+    """
+    shoulder = mf.load(SHOULDER)
+    free = PRESET_MUSCLE_FREE[n]
+    target = fit.read_target(TARGETS[n])
+    ref = fit.errors(fit.sweep(shoulder.muscle(n), target.angle), target)
+    prob = fit.Problem.make(shoulder, (n,), free.split(','), {n: float(target.length[0])})
+    x_ref = prob.start()
+    lo = np.array([b.low for b in prob.bounds])
+    hi = np.array([b.high for b in prob.bounds])
+    nudged = prob.model_at(np.clip(x_ref * (1.0 - 1e-3 * np.cos(np.arange(len(x_ref)))), lo, hi))
+    assert off_values(prob, nudged, x_ref)  # the start is off
+    fitted = run_fit(tmp_path, nudged, n, free, 'nudged')
     e = fit.errors(fit.sweep(fitted.muscle(n), target.angle), target)
     assert abs(e.arm_rms - ref.arm_rms) <= 5e-5 and abs(e.length_rms - ref.length_rms) <= 5e-5
+    if n == 'supraspinatus':
+        assert not off_values(prob, fitted, x_ref)
+    else:
+        assert not off_values(prob, run_fit(tmp_path, shoulder, n, free, 'preset'), x_ref)
+        pose = shoulder.muscle(n).tracker().update(math.radians(120.0)).pose
+        assert pose.in_contact and abs(pose.sigma_b - pose.sigma_a) < 1e-3
 
 
-def test_the_preset_supraspinatus_lies_on_the_edge_where_its_free_segment_vanishes():
+def test_the_preset_supraspinatus_changes_sign_where_its_line_passes_through_j():
     """
-    Why ``fit`` does not reproduce the supraspinatus: it rests on the s_BI = 0 edge.
+    The supraspinatus' arm changes sign near 103 deg from the geometry, not from a clamp.
 
-    With the arm hanging, its tendon lies on the head right up to the greater tubercle: the
-    free segment B -> I is shorter than a micrometre. Past that edge the model has no pose,
-    so every trust-region step along it fails and ``least_squares`` stops where it starts.
+    In the preset its strand runs straight from O to I at every angle (free of the head),
+    so -dl/dtheta is k times the signed distance from J to the line O -> I, and it changes
+    sign where that line passes through J.
     """
     m = mf.load(SHOULDER).muscle('supraspinatus')
-    assert 0.0 < m.tracker().update(0.0).pose.s_bi < 1e-6
+    tracker = m.tracker()
+    grid = np.radians(np.arange(0.0, 121.0, 1.0))
+    samples = [tracker.update(th) for th in grid]
+    assert not any(s.pose.in_contact for s in samples)
+    arm = np.array([s.moment_arm for s in samples])
+    assert arm[0] > 0.015 and arm[-1] < 0.0
+    k = int(np.flatnonzero(np.diff(np.sign(arm)))[0])
+    assert np.all(np.sign(arm[: k + 1]) == 1) and np.all(np.sign(arm[k + 1:]) == -1)
+    root = float(grid[k] - arm[k] * (grid[k + 1] - grid[k]) / (arm[k + 1] - arm[k]))
+    assert 100.0 < math.degrees(root) < 106.0
+    drive = m.drive()
+    o, i, j = np.array(m.origin), np.array(drive.insertion(root)), np.array(m.joint.centre)
+    u = (i - o) / np.linalg.norm(i - o)
+    assert abs(u[0] * (j - o)[1] - u[1] * (j - o)[0]) < 1e-4  # J on the line, within 0.1 mm

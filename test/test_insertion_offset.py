@@ -88,7 +88,7 @@ def test_moment_arm_with_offset_is_minus_dl_dtheta(offset, theta):
     # the line-of-action arm is -e_CB . dI/dtheta (I turns about J)
     ip, im = model.drive.insertion(theta + h), model.drive.insertion(theta - h)
     di = ((ip[0] - im[0]) / (2 * h), (ip[1] - im[1]) / (2 * h))
-    loa = line_of_action_moment_arm(pose, model.drive.j)
+    loa = line_of_action_moment_arm(pose, model.drive)
     assert loa == pytest.approx(-(pose.e_cb[0] * di[0] + pose.e_cb[1] * di[1]), rel=1e-8)
 
 

@@ -12,9 +12,9 @@ the file's order).
   tendon-excursion studies report.
 - ``--free`` takes keys of the model-file schema (``model_file.KEYS``); a point key
   (``origin``, ``joint.centre``) frees both coordinates. A bare muscle key is freed for
-  every fitted muscle, ``NAME.key`` for that one. ``joint.centre`` and the surface's
-  fields (``humeral_head.a1``) are shared: one parameter, pulled by every fitted muscle,
-  taken by every muscle of the file (``Problem``).
+  every fitted muscle, ``NAME.key`` for that one. ``joint.centre``, ``joint.rhythm``
+  and the surface's fields (``humeral_head.a1``) are shared: one parameter, pulled by
+  every fitted muscle, taken by every muscle of the file (``Problem``).
 - The solver is ``scipy.optimize.least_squares`` (trust-region reflective) with bounds.
   Each muscle's residuals are (r - r_target)/1 mm and (l - l_target)/2 mm, the goals of
   the shoulder preset, stacked over the muscles, so 1 mm of arm and 2 mm of length weigh
@@ -31,27 +31,29 @@ thickness within the range imaging reports (``IMAGING``), the head's radius and 
 
 What the shoulder preset (``config/shoulder.yaml``) shows about the planar model:
 
-- The supraspinatus' optimum lies on an edge of what the model represents: the free
-  segment B -> I vanishing with the arm hanging, the tendon lying on the head up to its
-  insertion on the greater tubercle, which the model (wrapped arc A -> B, then a free
-  segment to I) has no pose for. From every start tried the fit walks onto that edge;
-  there the trust region's steps that would slide along it fail and the fit stops
-  (``xtol``) where it is. So the joint fit does not move the preset, and does not
-  reproduce it from a nudged start.
-- Even off that edge the supraspinatus table cannot be followed by a fixed origin. A
-  free strand from an insertion at |JI| from J to an origin at D has an arm of at most
-  about |JI| and a slope of about |JI| D / (D - |JI|) per radian where it crosses J; the
-  table has 21.4 mm at 0 deg and about 15 mm/rad at its sign change (103 deg), a ratio
-  of 0.7 /rad against the at least 1 /rad of a rigid rotation, and wrapped over a head
-  centred near J the arm is nearly constant (the head's radius plus b). The ratio is that
-  of a glenohumeral rotation of about 0.6-0.7 of the elevation: MoBL-ARMS' shoulder_elv
-  also turns the scapula, which carries O and the glenoid (scapulohumeral rhythm), while
-  here O, J and the head are fixed.
-- The middle deltoid alone, with its insertion on the lateral shaft and the head free,
-  reaches 1.2 mm arm RMS (length 0.24 mm); the head it wants (J 4 mm below the head's
-  centre) leaves the supraspinatus without a pose at 0 deg or at 8 mm arm RMS, so the
-  shared head costs the pair. The preset's deltoid insertion (3 cm medial of the axis)
-  lies outside the anatomical box; it is the better pair by every measured figure.
+- MoBL-ARMS' shoulder_elv also turns the scapula, which carries O, J and the head, so the
+  humerus turns against them by only about 2/3 of the elevation. With O, J and the head
+  fixed and the humerus turning by all of it (``joint.rhythm`` = 1) the supraspinatus'
+  table cannot be followed: a free strand from an insertion at |JI| from J to an origin
+  at D has an arm of at most about |JI| and a slope of about |JI| D / (D - |JI|) per
+  radian where it crosses J; the table has 21.4 mm at 0 deg and about 15 mm/rad at its
+  sign change (103 deg), a ratio of 0.7 /rad against the at least 1 /rad of a rigid
+  rotation. The best fit with the rhythm at 1 had 4.8 mm arm RMS and 9.5 mm length RMS,
+  and lay on the edge where the free segment B -> I vanishes with the arm hanging, which
+  the model (wrapped arc A -> B, then a free segment to I) has no pose past, so the trust
+  region's steps along it failed and the fit stopped where it was.
+- ``joint.rhythm`` (shared by both muscles) fits to 0.669; the supraspinatus then runs
+  clear of the head at every angle, and the deltoid wraps up to lift-off at 120 deg.
+- A wrapped supraspinatus cannot reach the table's 21 mm at 0 deg with the rhythm at 2/3:
+  its arm is about 2/3 of the head's radius plus b, some 19 mm.
+- The two muscles pull the shared head apart: alone, the deltoid reaches 0.66 mm arm RMS
+  with the rhythm at 1 (on a head at the 30 x 18 mm corner of its bounds), while the
+  supraspinatus needs a rhythm near 2/3.
+- Where the targets leave keys undetermined, ``fit`` leaves them where it started: a
+  free strand's lengths do not change when O and I turn together about J, and the
+  deltoid's l0, nu and thickness trade against each other (the Jacobian scaled by the
+  bounds has singular values from 198 down to 5e-8 there). The preset's last step frees
+  only the keys the targets determine (config/shoulder.yaml, its header).
 """
 
 from __future__ import annotations
@@ -876,7 +878,8 @@ def add_parser(sub) -> None:
         '--free',
         required=True,
         help='comma-separated keys to fit: muscle keys (origin frees x and y; bare: every '
-        'fitted muscle, NAME.key: that one), joint.centre, SURFACE.a1 / .a2 / .radius',
+        'fitted muscle, NAME.key: that one), joint.centre, joint.rhythm, '
+        'SURFACE.a1 / .a2 / .radius',
     )
     p.add_argument('--out', required=True, help='fitted model file (YAML)')
     p.add_argument(

@@ -134,7 +134,7 @@ def _trajectory(t, theta, theta_dot, u, usable, k0, state, out, poses, solver, l
     """
     sv, lim, mu = Solver(*solver), Limits(*limits), Hill(*muscle)
     l0 = sv.prof[3]  # Profile.kernel_args: (c0, c1, c2, l0, ...)
-    j = sv.drive[1]  # HumerusDrive.kernel_args: (O, J, |JI|, offset, rhythm)
+    j, rhythm = sv.drive[1], sv.drive[4]  # HumerusDrive.kernel_args: (O, J, |JI|, offset, k)
     hill = mu.hill
     n = t.shape[0]
     have_last = state[0] != 0.0
@@ -213,7 +213,7 @@ def _trajectory(t, theta, theta_dot, u, usable, k0, state, out, poses, solver, l
         residual = max(abs(g[0]), abs(g[1]), abs(g[2]), abs(g[3]))
         r = -dlength
         rate = -r * vel
-        loa = (ip[0] - j[0]) * e_y - (ip[1] - j[1]) * e_x
+        loa = rhythm * ((ip[0] - j[0]) * e_y - (ip[1] - j[1]) * e_x)
         if not (
             math.isfinite(length) and math.isfinite(rate) and math.isfinite(r)
             and math.isfinite(loa) and math.isfinite(eps) and math.isfinite(wrap_angle)

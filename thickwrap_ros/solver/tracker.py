@@ -48,15 +48,18 @@ class Outcome:
     sample: Sample | None
 
 
-def line_of_action_moment_arm(pose: Pose, j) -> float:
+def line_of_action_moment_arm(pose: Pose, drive: HumerusDrive) -> float:
     """
-    Signed distance from J to the free line B -> I, positive when pulling abducts.
+    Signed distance from J to the free line B -> I, positive when pulling abducts, times k.
 
-    For a thin, inextensible string it equals -dl/dtheta; for a thick, stretching muscle
-    the two differ because the wrap and the cross-section change with theta.
+    k = ``drive.rhythm`` is dphi/dtheta, so the value is -e_CB . dI/dtheta, the arm about
+    the joint angle theta (k = 1: the distance itself). For a thin, inextensible string it
+    equals -dl/dtheta; for a thick, stretching muscle the two differ because the wrap and
+    the cross-section change with theta.
     """
+    j = drive.j
     dx, dy = pose.i[0] - j[0], pose.i[1] - j[1]
-    return dx * pose.e_cb[1] - dy * pose.e_cb[0]
+    return drive.rhythm * (dx * pose.e_cb[1] - dy * pose.e_cb[0])
 
 
 class Tracker:
@@ -140,7 +143,7 @@ class Tracker:
             pose,
             theta,
             r,
-            line_of_action_moment_arm(pose, self.model.drive.j),
+            line_of_action_moment_arm(pose, self.model.drive),
             rate,
             cold,
             transition,
