@@ -30,6 +30,7 @@
       centre: [-0.02, 0.0]        # J [m]                                    (thesis (-2.0, 0.0))
       min_angle: -0.2             # valid humerus angle range [rad]
       max_angle: 1.75
+      rhythm: 1.0                 # the humerus turns by rhythm * theta about J (thesis: 1)
     surfaces: [humeral_head]
     humeral_head:
       shape: ellipse

@@ -108,6 +108,8 @@ def test_the_file_key_is_optional_checked_and_written_back():
     m = mf.parse(data)
     assert m.joint.rhythm == 1.0 and m.muscle('supraspinatus').drive().rhythm == 1.0
     assert 'rhythm' not in mf.dump(m)  # a file without it is written without it
+    data['/**']['ros__parameters']['joint']['rhythm'] = None  # declared without a value
+    assert mf.parse(data).joint.rhythm == 1.0
     data['/**']['ros__parameters']['joint']['rhythm'] = 0.65
     m = mf.parse(data)
     assert m.muscle('supraspinatus').drive().rhythm == 0.65

@@ -428,7 +428,9 @@ def _joint(block) -> Joint:
     block = _block('joint', block)
     table = KEYS['joint']
     _refuse_unknown('joint', block, table)
-    v = _require('joint', {'rhythm': 1.0, **block}, table, table)
+    if block.get('rhythm') is None:  # optional: absent, or declared without a value
+        block = {**block, 'rhythm': 1.0}
+    v = _require('joint', block, table, table)
     if v['min_angle'] >= v['max_angle']:
         raise ModelFileError(
             f'joint.min_angle must be < joint.max_angle ({v["min_angle"]} >= {v["max_angle"]})'
