@@ -77,3 +77,25 @@ def test_a_reset_made_elsewhere_starts_a_fresh_stream():
         assert b.activation == pytest.approx(a.activation, rel=RTOL, abs=ATOL)
         assert b.force == pytest.approx(a.force, rel=RTOL, abs=ATOL)
         assert b.theta_dot == pytest.approx(a.theta_dot, rel=RTOL, abs=ATOL)
+
+
+def test_a_compile_failure_turns_the_compiled_call_off_and_answers_through_the_channel(
+    monkeypatch,
+):
+    from thickwrap_ros import fast_channel
+
+    def fails(*args):
+        raise RuntimeError('no compiled object yet')
+
+    monkeypatch.setattr(fast_channel, 'COMPILE_ERROR', None)
+    monkeypatch.setattr(batch, '_trajectory', fails)
+    cfg = load_muscles()[0]
+    fast = FastChannel(cfg.channel('auto', 50.0))
+    assert fast.warm_up() == 'RuntimeError: no compiled object yet'
+    later = FastChannel(cfg.channel('auto', 50.0))  # the process knows: no second try
+    assert later.warm_up() == 'RuntimeError: no compiled object yet'
+    pure = cfg.channel('auto', 50.0)
+    for s in _stream()[:50]:
+        a, (b, _) = pure.step(*s), fast.step(*s)
+        assert (b.status, b.length, b.moment_arm) == (a.status, a.length, a.moment_arm)
+    assert fast.compiled == 0

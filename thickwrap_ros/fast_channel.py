@@ -30,6 +30,10 @@ from .solver.channel import MuscleChannel, Reading, Status
 from .solver.pose import Pose
 
 
+#: Why the compiled call could not be built in this process (``warm_up``), or None.
+COMPILE_ERROR: str | None = None
+
+
 def pose_of(row: np.ndarray, theta: float, o) -> Pose:
     """Return the tracker's Pose at ``theta`` of a pose row of the compiled call (NPOSE)."""
     o = tuple(map(float, o))
@@ -43,7 +47,7 @@ class FastChannel:
         self.channel = channel
         self.compiled = 0  # samples answered by the compiled call
         self.fallbacks = 0  # samples answered by the channel
-        self._fast = batch.compiled_ok(channel)
+        self._fast = batch.compiled_ok(channel) and COMPILE_ERROR is None
         if not self._fast:
             return
         self._consts = batch._settings(channel)
@@ -55,15 +59,27 @@ class FastChannel:
         self._row = None  # pose row of the last compiled sample, while the tracker lags
         self._reload()
 
-    def warm_up(self) -> None:
-        """Compile the call (a sample marked unusable: nothing is answered or changed)."""
+    def warm_up(self) -> str | None:
+        """
+        Compile the call (a sample marked unusable: nothing is answered or changed).
+
+        Return None, or why the compiled call cannot be built; then this and every later
+        FastChannel of the process answer through the channel (numba can fail to write
+        its on-disk cache after a partial upgrade of the sources, and raises then).
+        """
+        global COMPILE_ERROR
         if self._fast:
             self._usable[0] = False
-            batch._trajectory(
-                self._t, self._theta, self._theta_dot, self._u, self._usable, 0,
-                self._state.copy(), self._out, self._poses, *self._consts,
-            )  # fmt: skip
+            try:
+                batch._trajectory(
+                    self._t, self._theta, self._theta_dot, self._u, self._usable, 0,
+                    self._state.copy(), self._out, self._poses, *self._consts,
+                )  # fmt: skip
+            except Exception as exc:  # noqa: BLE001 - numba's compile and cache errors
+                COMPILE_ERROR = f'{type(exc).__name__}: {exc}'
+                self._fast = False
             self._usable[0] = True
+        return COMPILE_ERROR
 
     def _reload(self) -> None:
         """Take the compiled state from the channel (after it answered, or was reset)."""

@@ -219,8 +219,14 @@ class ThickWrapNode(Node):
         # muscle -> FastChannel, rebuilt when its channel is replaced; compiled here, not on
         # the first sample (tens of ms)
         self._fast = {m: FastChannel(mu.channel) for m, mu in self.muscles.items()}
+        reason = None
         for fast in self._fast.values():
-            fast.warm_up()
+            reason = fast.warm_up()
+        if reason is not None:
+            self.get_logger().warning(
+                f'the compiled per-sample call is off ({reason}); every sample goes through '
+                'the Python channel (the same answers, at more CPU per sample)'
+            )
         self._torque_message = JointState()  # reused (publish copies it)
         self._bone_cache = None
         self.reader = SampleReader(self, JointState, 'joint_states', self._on_joint_state, qos)
