@@ -426,7 +426,14 @@ class ThickWrapNode(Node):
             self.rerun.sample(name, r.t, int(r.status), r.in_contact, r.message, values)
 
     def _on_contour(self) -> None:
+        """
+        Publish each muscle's contour and the RViz scene, and log the contour to Rerun.
+
+        The ROS messages are built only while something subscribes to them (a Point object
+        per contour point is most of their cost); the Rerun contour is logged always.
+        """
         scene, header = [], None
+        markers_wanted = self.markers_pub.get_subscription_count() > 0
         for k, mu in enumerate(self.muscles.values()):
             latest = mu.latest
             if latest is None or latest is mu.latest_published:
@@ -442,14 +449,17 @@ class ThickWrapNode(Node):
                     f'{mu.cfg.name}: contour failed: {exc}', throttle_duration_sec=5.0
                 )
                 continue
-            msg = conversion.to_contour(stamp, self.frame_id, mu.cfg.name, c)
-            mu.contour_pub.publish(msg)
-            header = msg.header
-            scene.append((k, msg, mu.cfg.joint.centre, pose.i, moment_arm))
+            contour_wanted = mu.contour_pub.get_subscription_count() > 0
+            if contour_wanted or markers_wanted:
+                msg = conversion.to_contour(stamp, self.frame_id, mu.cfg.name, c)
+                if contour_wanted:
+                    mu.contour_pub.publish(msg)
+                header = msg.header
+                scene.append((k, msg, mu.cfg.joint.centre, pose.i, moment_arm))
             if self.rerun is not None:
                 t = stamp.sec + 1e-9 * stamp.nanosec
                 self.rerun.contour(mu.cfg.name, t, c, mu.cfg.joint.centre, pose.i)
-        if scene:
+        if scene and markers_wanted:
             bone = next(iter(self.muscles.values())).channel.model.surface
             self.markers_pub.publish(conversion.to_markers(header, self._bone_points(bone), scene))
 
