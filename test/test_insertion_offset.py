@@ -14,12 +14,12 @@ from thickwrap_ros.solver.tracker import line_of_action_moment_arm, Tracker
 BASE = load_muscles()[0].model('fast')
 
 
-def with_offset(offset, integrator='fast'):
+def with_offset(offset, integrator='fast', rhythm=1.0):
     d = BASE.drive
     return Model(
         BASE.surface,
         BASE.profile,
-        HumerusDrive(d.o, d.j, d.length_ji, offset),
+        HumerusDrive(d.o, d.j, d.length_ji, offset, rhythm),
         integrator=integrator,
     )
 
@@ -76,10 +76,11 @@ def test_jacobians_with_offset_match_finite_differences(integrator, offset):
     fd_jacobians(model, pose.z + np.array([1e-3, 0.05, -0.04, 0.02]), 0.5)
 
 
+@pytest.mark.parametrize('rhythm', [1.0, 0.67])
 @pytest.mark.parametrize('offset', [-0.01, 0.008])
 @pytest.mark.parametrize('theta', [0.1, 0.9])
-def test_moment_arm_with_offset_is_minus_dl_dtheta(offset, theta):
-    model = with_offset(offset)
+def test_moment_arm_with_offset_is_minus_dl_dtheta(offset, theta, rhythm):
+    model = with_offset(offset, rhythm=rhythm)
     h = 1e-5
     pose = model.solve(theta)
     lp = model.solve(theta + h, guess=pose.z).length

@@ -1,6 +1,7 @@
 """joint.rhythm: the humerus turns by k theta; drive terms, the arm's factor k, the file key."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -15,7 +16,8 @@ from thickwrap_ros.solver.tracker import line_of_action_moment_arm
 import yaml
 
 BASE = load_muscles()[0].model('fast')
-SHOULDER = mf.load(mf.__file__.rsplit('/', 2)[0] + '/config/shoulder.yaml')
+SHOULDER = mf.load(os.path.join(os.path.dirname(os.path.dirname(__file__)), 'config',
+                                'shoulder.yaml'))
 
 
 def as_file(model: mf.ModelFile) -> dict:
@@ -53,22 +55,19 @@ def test_rhythm_one_is_the_drive_without_it():
 
 @pytest.mark.parametrize('theta', [0.15, 0.9, 1.5])
 def test_lengths_follow_k_theta_and_arms_scale_by_k(theta):
-    """l_k(theta) = l_1(k theta) and -dl_k/dtheta = k (-dl_1/dphi), with central differences."""
+    """
+    l_k(theta) = l_1(k theta); both arms about theta are k times those about phi.
+
+    The finite-difference checks of -dl/dtheta and of the line-of-action arm with a rhythm
+    are in test_insertion_offset.py.
+    """
     k = 0.67
     rh, one = with_rhythm(k), with_rhythm(1.0)
     pose = rh.solve(theta)
     ref = one.solve(k * theta)
     assert pose.length == pytest.approx(ref.length, rel=1e-12)
     assert pose.dlength_dp == pytest.approx(k * ref.dlength_dp, rel=1e-10)
-    h = 1e-5
-    lp = rh.solve(theta + h, guess=pose.z).length
-    lm = rh.solve(theta - h, guess=pose.z).length
-    assert -pose.dlength_dp == pytest.approx(-(lp - lm) / (2 * h), rel=1e-6)
-    # the line-of-action arm is -e_CB . dI/dtheta, k times the distance from J to the line
-    ip, im = rh.drive.insertion(theta + h), rh.drive.insertion(theta - h)
-    di = ((ip[0] - im[0]) / (2 * h), (ip[1] - im[1]) / (2 * h))
     loa = line_of_action_moment_arm(pose, rh.drive)
-    assert loa == pytest.approx(-(pose.e_cb[0] * di[0] + pose.e_cb[1] * di[1]), rel=1e-8)
     assert loa == pytest.approx(k * line_of_action_moment_arm(ref, one.drive), rel=1e-10)
 
 
