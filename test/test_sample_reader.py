@@ -51,3 +51,30 @@ def test_reader_takes_every_message_once_and_survives_a_failing_callback():
         peer.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_a_callback_failing_at_shutdown_is_not_reported():
+    rclpy.init()
+    try:
+        node = rclpy.create_node('sample_reader_shutdown_test')
+        errors = []
+
+        class Logger:
+
+            def error(self, text, **kwargs):
+                errors.append(text)
+
+        node.get_logger = Logger
+        reader = SampleReader(node, Float64, '/sample_reader_shutdown', lambda m: None, 10)
+
+        def fails():
+            raise RuntimeError('publisher context is invalid')
+
+        reader._call(fails)  # running: a failing callback is an error worth a log line
+        assert len(errors) == 1 and 'publisher context is invalid' in errors[0]
+        reader.stop()
+        reader._call(fails)  # stopping: publishers fail, as expected
+        assert len(errors) == 1
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

@@ -175,6 +175,8 @@ class SampleReader:
         try:
             callback(*args)
         except Exception:  # noqa: BLE001 - one bad message must not stop the stream
+            if self._stop.is_set() or not self._node.context.ok():
+                return  # shutting down: publishers and rcl calls fail, and that is expected
             self._node.get_logger().error(
                 f'callback failed:\n{traceback.format_exc()}', throttle_duration_sec=5.0
             )
