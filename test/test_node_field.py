@@ -528,3 +528,43 @@ def test_the_shoulder_preset_runs_in_the_node_with_the_net_torque(ctx):
         peer.close()
         code, log = stop(proc)
     assert code == 0, log[-2000:]
+
+
+# ---------------------------------------------------------------- stopped by a signal
+
+
+def test_the_executables_leave_signals_to_python_not_to_rclpy():
+    """rclpy's handler would shut the context down under the node's threads (ros_init)."""
+    code = (
+        'import signal; from thickwrap_ros import ros_init; ros_init.init(); '
+        'from rclpy.signals import get_current_signal_handlers_options as g; '
+        'print(g().name, signal.getsignal(signal.SIGINT) is ros_init._interrupt, '
+        'signal.getsignal(signal.SIGTERM) is ros_init._interrupt)'
+    )
+    out = run_to_exit(['python3', '-c', code], timeout=30)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ['NO', 'True', 'True']
+
+
+def test_a_signal_while_streaming_at_1_khz_always_ends_the_node_cleanly():
+    """SIGINT or SIGTERM at any moment of a 1 kHz stream, two muscles: exit 0, no crash."""
+    path = os.path.join(ROOT, 'config', 'shoulder.yaml')
+    src = start([SOURCE, '--ros-args', '-p', 'rate_hz:=1000.0', '-p', 'cycles:=0.0'])
+    results = []
+    try:
+        for k, delay in enumerate((0.0, 0.1, 0.25, 0.4, 0.7, 1.0, 1.3, 1.6)):
+            proc = subprocess.Popen(
+                [NODE, '--ros-args', *NO_RRD, '--params-file', path],
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            )
+            line, end = '', time.monotonic() + 30.0
+            while 'ready' not in line and time.monotonic() < end and proc.poll() is None:
+                line = proc.stdout.readline()
+            time.sleep(delay)
+            proc.send_signal(signal.SIGTERM if k % 2 else signal.SIGINT)
+            out, _ = proc.communicate(timeout=30)
+            results.append((proc.returncode, out[-1500:]))
+    finally:
+        stop(src)
+    assert [code for code, _ in results] == [0] * len(results), results
+    assert not [log for _, log in results if 'Traceback' in log or 'terminate' in log], results

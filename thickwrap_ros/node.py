@@ -508,26 +508,39 @@ def spin_until_signal(node: Node) -> None:
     Spin the node's executor on a thread of its own until a signal or a shutdown.
 
     The executor only serves services and clock jumps (the reader serves the rest), so it
-    may sleep for minutes in its wait set; the main thread waits in ``join``, where a
-    signal's KeyboardInterrupt (SIGINT, and SIGTERM by ``ros_init``) is raised at once.
+    may sleep for minutes in its wait set; the main thread waits on an event, where a
+    signal's KeyboardInterrupt (``ros_init``) is raised at once. It does not wait in
+    ``Thread.join``: on Python 3.11 an interrupted join can mark a running thread stopped,
+    and the thread would then still be inside rclpy when the interpreter exits.
+
+    On the way out the executor thread is woken by a guard condition of the node and joined
+    before the executor shuts down, so no thread is left in an rcl call.
     """
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    stop, done = threading.Event(), threading.Event()
+    wake = node.create_guard_condition(lambda: None)
 
     def spin():
         name_os_thread('executor')
         try:
-            executor.spin()
+            while not stop.is_set() and node.context.ok():
+                executor.spin_once()
         except ExternalShutdownException:
             pass
+        finally:
+            done.set()
 
     thread = threading.Thread(target=spin, name='executor', daemon=True)
     thread.start()
     try:
-        thread.join()
+        done.wait()
     finally:
-        executor.shutdown(timeout_sec=5.0)
+        stop.set()
+        wake.trigger()
         thread.join(timeout=5.0)
+        executor.shutdown()
+        node.destroy_guard_condition(wake)
 
 
 def main(args=None) -> int:

@@ -1,21 +1,35 @@
-"""Start-up shared by the executables: rclpy with SIGTERM handled like SIGINT."""
+"""
+Start-up shared by the executables: rclpy without its signal handlers.
+
+rclpy's own SIGINT handler shuts the context down from a thread of its own, at once, while
+the node's other threads may be inside rcl calls (a take, a publish, a wait): the process
+then crashes now and then on the way out (SIGSEGV, or ``terminate called``). Here SIGINT
+and SIGTERM raise KeyboardInterrupt in the main thread instead, and the executable stops
+its threads before it destroys the node and shuts the context down, in that order.
+"""
 
 import signal
 
 import rclpy
+from rclpy.signals import SignalHandlerOptions
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
-def _raise_interrupt(signum, frame):
+def _interrupt(signum, frame):
+    """Raise KeyboardInterrupt once; a second signal ends the process at once."""
+    for sig in SIGNALS:
+        signal.signal(sig, signal.SIG_DFL)
     raise KeyboardInterrupt
 
 
 def init(args=None) -> None:
     """
-    rclpy.init, with SIGINT and SIGTERM raising KeyboardInterrupt so that shutdown paths run.
+    Call rclpy.init without rclpy's signal handlers; SIGINT and SIGTERM raise KeyboardInterrupt.
 
     A process started in the background by a non-interactive shell inherits SIGINT as
     ignored; the handler is set explicitly so that Ctrl-C and ``kill -INT`` always stop it.
     """
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    rclpy.init(args=args)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for sig in SIGNALS:
+        signal.signal(sig, _interrupt)

@@ -98,6 +98,10 @@ class SampleReader:
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout=5.0)
+        if self._thread.is_alive():
+            self._node.get_logger().error(
+                f'reader of {self.subscription.topic_name} did not stop within 5 s'
+            )
 
     def _run(self) -> None:
         name_os_thread('reader')
