@@ -534,7 +534,7 @@ def test_the_shoulder_preset_runs_in_the_node_with_the_net_torque(ctx):
 
 
 def test_the_executables_leave_signals_to_python_not_to_rclpy():
-    """rclpy's handler would shut the context down under the node's threads (ros_init)."""
+    """The handler of rclpy would shut the context down under the node's threads (ros_init)."""
     code = (
         'import signal; from thickwrap_ros import ros_init; ros_init.init(); '
         'from rclpy.signals import get_current_signal_handlers_options as g; '
