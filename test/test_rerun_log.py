@@ -93,6 +93,36 @@ def test_a_text_entry_at_every_status_change(tmp_path, cfg, movement):
             assert movement.samples[k][3] in text
 
 
+def test_a_block_of_samples_writes_what_the_same_samples_one_by_one_write(tmp_path, cfg, movement):
+    """RerunLogger.samples (offline) against RerunLogger.sample: the same series and events."""
+    one = RerunLogger(str(tmp_path / 'one.rrd'), [cfg], curves={}, flush_period=0.05)
+    feed(one, cfg.name, movement)
+    one.close()
+    rows = movement.samples
+    nan = (float('nan'),) * len(FIELDS)
+    cut = 2 * len(rows) // 5
+    block = RerunLogger(str(tmp_path / 'block.rrd'), [cfg], curves={}, flush_period=0.05)
+    for part in (rows[:cut], rows[cut:cut + 1], rows[cut + 1:]):  # a block, one, a block
+        if len(part) == 1:
+            block.sample(cfg.name, *part[0])
+            continue
+        t, status, contact, message, values = zip(*part)
+        block.samples(cfg.name, t, status, contact, message,
+                      [v if v is not None else nan for v in values])
+    block.close()
+    a, b = read_rrd(one.path), read_rrd(block.path)
+    assert a.series.keys() == b.series.keys() and len(a.series) == len(FIELDS) + 2
+    for ent in a.series:
+        for x, y in zip(a.series[ent], b.series[ent]):
+            np.testing.assert_array_equal(x, y, err_msg=ent)
+    (ta, ea), (tb, eb) = a.texts[f'events/{cfg.name}'], b.texts[f'events/{cfg.name}']
+    assert len(ea) >= 3
+    np.testing.assert_array_equal(ta, tb)
+    assert list(ea) == list(eb)
+    with pytest.raises(ValueError, match='different lengths'):
+        block.samples(cfg.name, [0.0, 1.0], [0], [True], [''], [nan])
+
+
 def test_static_scene_curves_and_blueprint(tmp_path, cfg, movement):
     log = RerunLogger(str(tmp_path / 'b.rrd'), [cfg], curves=_curves(cfg), flush_period=0.05)
     feed(log, cfg.name, movement)

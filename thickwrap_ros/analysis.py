@@ -543,7 +543,6 @@ def write_review(path: str, st: Settings, results):
     waits for the complete file (and raises OSError if the writer failed).
     """
     from .rerun_log import FIELDS, RerunLogger
-    from .solver.channel import Status
 
     errors = []
     log = RerunLogger(path, list(st.muscles), on_error=errors.append)
@@ -556,14 +555,8 @@ def write_review(path: str, st: Settings, results):
     try:
         for r in results:
             c = r.columns
-            vals = np.stack([c[f] for f in FIELDS], axis=1).tolist()
-            for t, status, contact, message, row in zip(
-                c['stamp'].tolist(), c['status'].tolist(), c['in_contact'].tolist(),
-                c['status_message'], vals,
-            ):
-                ok = status == Status.OK
-                log.sample(r.name, t, int(status), bool(contact), message,
-                           tuple(row) if ok else None)
+            log.samples(r.name, c['stamp'], c['status'], c['in_contact'], c['status_message'],
+                        np.stack([c[f] for f in FIELDS], axis=1))
             for t, contour, joint, insertion in r.contours:
                 log.contour(r.name, t, contour, joint, insertion)
     except BaseException:

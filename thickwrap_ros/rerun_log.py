@@ -9,6 +9,7 @@ API for the node::
                       flush_period=0.5, on_error=None, on_info=None, file_batch_s=20.0,
                       python='')
     log.sample(muscle, t, status, in_contact, message, values)   # every answered sample
+    log.samples(muscle, t, status, in_contact, messages, values) # many at once (offline)
     log.contour(muscle, t, contour, joint_centre, insertion)     # at the contour rate
     log.close()                                                   # the files are complete
 
@@ -38,11 +39,15 @@ API for the node::
   :data:`FIELDS` for an OK sample, ``None`` otherwise.
 - ``contour``: the (3, n, 2) array of ``Model.contour`` (centerline, outer, inner boundary)
   [m], the joint centre J and the insertion I (x, y) [m].
+- ``samples``: the same as n calls of ``sample``, given as columns: arrays of n stamps,
+  status codes and contact flags, a sequence of n messages, and an (n, len(FIELDS)) array
+  of values (the rows of samples that are not OK are not read). It saves an offline
+  analysis the per-row Python.
 
-``sample`` and ``contour`` only append one tuple to a deque (no array work on the caller's
-thread). A flusher thread, every ``flush_period``, packs each muscle's rows into float64
-bytes and pipes them to :mod:`thickwrap_ros.rerun_writer`, a process of its own (see there
-for the protocol and why).
+``sample``, ``samples`` and ``contour`` only append one item to a deque (no array work on
+the caller's thread). A flusher thread, every ``flush_period``, packs each muscle's rows
+into float64 bytes and pipes them to :mod:`thickwrap_ros.rerun_writer`, a process of its
+own (see there for the protocol and why).
 
 Entities (timeline ``stamp``, the input stamps):
 
@@ -67,6 +72,7 @@ import pickle
 import subprocess
 import sys
 import threading
+from typing import NamedTuple, Sequence
 
 import numpy as np
 
@@ -105,6 +111,19 @@ COLOURS = (
     (0, 160, 170),
 )
 OK = 0
+#: Most rows of one ``samples`` block in one record to the writer.
+BLOCK_ROWS = 100_000
+
+
+class _Block(NamedTuple):
+    """Columns of ``RerunLogger.samples``, queued in order with the single samples."""
+
+    muscle: str
+    t: np.ndarray
+    status: np.ndarray
+    in_contact: np.ndarray
+    messages: Sequence[str]
+    values: np.ndarray
 
 
 def header(path: str, configs, curves: dict, connect: str, max_size: int,
@@ -214,6 +233,18 @@ class RerunLogger:
         """Record one answered sample; ``values`` in the order of ``FIELDS`` when OK."""
         self._samples.append((muscle, t, status, in_contact, message, values))
 
+    def samples(self, muscle: str, t, status, in_contact, messages, values) -> None:
+        """Record n answered samples at once, as columns (see the module docstring)."""
+        t = np.asarray(t, dtype='<f8')
+        n = len(t)
+        if not (len(status) == len(in_contact) == len(messages) == len(values) == n):
+            raise ValueError(f'samples: columns of different lengths for {muscle!r}')
+        self._samples.append(_Block(
+            muscle, t, np.asarray(status, dtype=np.int64),
+            np.asarray(in_contact, dtype='<f8'), messages,
+            np.asarray(values, dtype='<f8').reshape(n, len(FIELDS)),
+        ))
+
     def contour(self, muscle: str, t: float, contour, joint_centre, insertion) -> None:
         """Record one contour, a (3, n, 2) array, with J and I, all in metres."""
         self._contours.append((muscle, t, contour, joint_centre, insertion))
@@ -252,7 +283,13 @@ class RerunLogger:
         per = {m: ([], [], []) for m in self._muscles}
         nan_row = (float('nan'),) * len(FIELDS)
         for _ in range(n):
-            muscle, t, status, contact, message, values = self._samples.popleft()
+            item = self._samples.popleft()
+            if type(item) is _Block:
+                self._send_rows(per)  # the single samples before it, in order
+                per = {m: ([], [], []) for m in self._muscles}
+                self._send_block(item)
+                continue
+            muscle, t, status, contact, message, values = item
             lists = per.get(muscle)
             if lists is None:
                 continue
@@ -263,11 +300,36 @@ class RerunLogger:
             if status != self._last_status[muscle]:
                 self._last_status[muscle] = status
                 events.append((float(t), int(status), str(message or '')))
+        self._send_rows(per)
+        self._flush_contours()
+
+    def _send_rows(self, per: dict) -> None:
         for m, (answered, ok_rows, events) in per.items():
             if answered:
                 a = np.array(answered, dtype='<f8').tobytes()
                 r = np.array(ok_rows, dtype='<f8').reshape(-1, self._width).tobytes()
                 self._send(('s', m, a, r, events))
+
+    def _send_block(self, b: _Block) -> None:
+        """Send a ``samples`` block as records of at most BLOCK_ROWS rows."""
+        if b.muscle not in self._last_status:
+            return
+        for lo in range(0, len(b.t), BLOCK_ROWS):
+            t, status = b.t[lo:lo + BLOCK_ROWS], b.status[lo:lo + BLOCK_ROWS]
+            ok = status == OK
+            answered = np.column_stack([t, status, b.in_contact[lo:lo + BLOCK_ROWS]])
+            rows = np.column_stack([t[ok], b.values[lo:lo + BLOCK_ROWS][ok]])
+            last = self._last_status[b.muscle]
+            before = np.concatenate([[-1 if last is None else last], status[:-1]])
+            events = [
+                (float(t[k]), int(status[k]), str(b.messages[lo + k] or ''))
+                for k in np.flatnonzero(status != before)
+            ]
+            self._last_status[b.muscle] = int(status[-1])
+            self._send(('s', b.muscle, answered.astype('<f8').tobytes(),
+                        rows.astype('<f8').tobytes(), events))
+
+    def _flush_contours(self) -> None:
         n = len(self._contours)
         if not n:
             return
