@@ -2,10 +2,9 @@
 Start-up shared by the executables: rclpy without its signal handlers.
 
 rclpy's own SIGINT handler shuts the context down from a thread of its own, at once, while
-the node's other threads may be inside rcl calls (a take, a publish, a wait): the process
-then crashes now and then on the way out (SIGSEGV, or ``terminate called``). Here SIGINT
-and SIGTERM raise KeyboardInterrupt in the main thread instead, and the executable stops
-its threads before it destroys the node and shuts the context down, in that order.
+the node's other threads may still be inside rcl calls (a take, a publish, a wait). Here
+SIGINT and SIGTERM raise KeyboardInterrupt in the main thread instead, and the executable
+stops its threads first, then destroys the node and shuts the context down.
 """
 
 import signal
