@@ -89,7 +89,11 @@ def test_node_on_numpy_1_records_through_a_writer_on_numpy_2(numpy1_python, tmp_
     assert len(states) >= 30 and all(s.status == MuscleState.OK for s in states), out[-2000:]
     assert 'recording complete' in out
     rec = read_rrd(str(rrd))
-    lengths = rec.series['series/length/deltoid'][1]
-    assert len(lengths) >= 30
-    assert sorted(lengths)[:5] == pytest.approx(sorted(s.length for s in states)[:5],
-                                                rel=1e-12)
+    stamps, lengths = rec.series['series/length/deltoid']
+    assert len(lengths) >= len(states)
+    # every answer the peer received is in the recording, at its stamp, with its value (the
+    # recording may hold a few more: answers sent before the peer's subscription matched)
+    recorded = {round(t, 6): v for t, v in zip(stamps, lengths)}
+    for s in states:
+        t = round(s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec, 6)
+        assert recorded.get(t) == pytest.approx(s.length, rel=1e-12), t
