@@ -12,7 +12,8 @@
     frequency_hz: 0.5                   # abduction cycles per second [Hz]
     rate_hz: 100.0                      # JointState rate [Hz]
     cycles: 0.0                         # cycles to play; 0 runs until interrupted
-    excitation_topic: deltoid/excitation  # excitation following the cycle; '' publishes none
+    # excitation following the cycle, one topic per muscle of config/shoulder.yaml; [] for none
+    excitation_topics: [middle_deltoid/excitation, supraspinatus/excitation]
     csv_path: ''                        # CSV to replay instead of the cycle
     excitation_constant: .nan           # a constant excitation instead; .nan (NaN) is off
     bag: ''                             # rosbag2 folder or .mcap to replay instead of the cycle
@@ -20,3 +21,4 @@
     loop: false                         # replay the bag again and again, stamps going forward
     wait_for: thickwrap_node            # start once this node subscribes to joint_states
     wait_for_subscriber_s: 10.0         # longest wait for it; then start anyway [s]
+    require_subscriber: false           # true: exit 1 instead of starting without it

@@ -1,6 +1,7 @@
-# ThickWrap default configuration: the planar deltoid of the thesis, section 6.6, in the
-# model-file schema (thickwrap_ros/model_file.py; README "Parameters"). It is the validation
-# preset and the demo default; config/shoulder.yaml is the anatomical one.
+# ThickWrap thesis preset: the planar deltoid of the thesis, section 6.6, in the model-file
+# schema (thickwrap_ros/model_file.py; README "Parameters"). It is the preset of `validate`
+# and of the thesis figures; config/shoulder.yaml, the anatomical one, is the default of the
+# node, the launch file, the demo and the commands.
 #
 # The thesis gives the deltoid without units. They are read as centimetres and converted
 # here to metres (x 0.01), which fits the anatomy: a 4.2 x 3.0 cm humeral-head ellipse and
@@ -11,20 +12,12 @@
 # downward vertical, positive toward -x (abduction); the insertion lies on the axis
 # (insertion_offset 0), as in the thesis.
 #
-# This file is the single source of the defaults; the node reads it too. It is keyed
-# "/**:" so that it applies under any node name and namespace (a file keyed
-# "thickwrap_node:" is ignored by a node renamed with -r __node:=...).
+# The node's own settings (frame_id, rrd_path, ...; README "Parameters") may stand beside the
+# model; their defaults are those of the parameter table. The file is keyed "/**:" so that it
+# applies under any node name and namespace (a file keyed "thickwrap_node:" is ignored by a
+# node renamed with -r __node:=...).
 /**:
   ros__parameters:
-    frame_id: shoulder              # frame of the states, contours and markers
-    contour_rate_hz: 30.0           # rate of <muscle>/contour, <muscle>/marker, Rerun contour [Hz]
-    stamp_source: header            # header (JointState stamp) | receive (receive time)
-    max_joint_velocity: 50.0        # faster joint samples are BAD_INPUT [rad/s]
-    rrd_path: auto                  # Rerun recording: auto ($ROS_HOME/thickwrap/...), a path, or ''
-    rrd_max_mb: 1024.0              # roll over to <stem>_001.rrd, ... past this size [MB]
-    rerun_connect: ''               # gRPC URL of a running viewer to stream to, or ''
-    rerun_python: ''                # interpreter of the Rerun writer ('' = the node's own)
-    integrator: auto                # auto | fast (compiled fixed-step RK8) | reference (scipy)
     joint:
       name: shoulder_abduction    # JointState entry that drives the humerus
       centre: [-0.02, 0.0]        # J [m]                                    (thesis (-2.0, 0.0))

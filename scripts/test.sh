@@ -2,7 +2,7 @@
 # The test command: set up (if needed), then run the whole test suite.
 set -euo pipefail
 # shellcheck disable=SC1091
-source "$(dirname "$0")/prepare.sh"
+source "$(dirname "$0")/prepare.sh" --dev
 # the optional OpenSim API, for the target command's test (demo.sh does not install it);
 # again only when requirements-opensim.txt or constraints.txt changed since the last install
 if [ ! .venv/.opensim-installed -nt requirements-opensim.txt ] \

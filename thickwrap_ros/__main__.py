@@ -9,6 +9,8 @@ params    the parameter tables of thickwrap_node and abduction_source (Markdown)
 fit       fit a muscle's geometry to a moment-arm (and length) table (fit.py)
 target    write such a table from an OpenSim model (osim_target.py; needs opensim)
 process   answer a recording (rosbag2 bag, MCAP or CSV) offline: tables, figures, review
+compile   compile the solver kernels into numba's cache (after an install; setup.sh runs it)
+inspect   say what a Rerun recording (.rrd) holds: samples per muscle and their time span
 """
 
 from __future__ import annotations
@@ -198,6 +200,14 @@ def cmd_validate(args) -> int:
     return 0 if all(r.ok for r in table) else 1
 
 
+def cmd_inspect(args) -> int:
+    from .rrd_read import check_recording
+
+    ok, text = check_recording(args.rrd, args.expect)
+    print(text if ok else f'error: {text}', file=sys.stdout if ok else sys.stderr)
+    return 0 if ok else 1
+
+
 def cmd_params(args) -> int:
     from .config import parameter_table_markdown
 
@@ -213,7 +223,7 @@ def main(argv=None) -> int:
     )
     sub = ap.add_subparsers(dest='command', required=True)
     sp = sub.add_parser('sweep', help='solve over a range of humerus angles')
-    sp.add_argument('--config', default=None, help='params file (default: config/deltoid.yaml)')
+    sp.add_argument('--config', default=None, help='params file (default: config/shoulder.yaml)')
     sp.add_argument(
         '--muscle', default=None,
         help='muscle name (default: the first); all: every muscle and the net torque (sum)',
@@ -272,6 +282,15 @@ def main(argv=None) -> int:
     cp = sub.add_parser('chapter4', help='bead chain vs continuous, convergence and figure')
     cp.add_argument('--plot', default=None, help='write the pulsating figure (PNG) here')
     cp.set_defaults(func=lambda a: __import__('thickwrap_ros.chapter4', fromlist=['main']).main(a))
+    kp = sub.add_parser('compile', help="compile the solver kernels into numba's cache")
+    kp.set_defaults(
+        func=lambda a: __import__('thickwrap_ros.compile_kernels', fromlist=['x']).compile_all()
+    )
+    ip = sub.add_parser('inspect', help='samples per muscle in a Rerun recording (.rrd)')
+    ip.add_argument('rrd', help='the recording')
+    ip.add_argument('--expect', type=int, default=None, metavar='M',
+                    help='exit 1 unless every muscle has at least M OK samples')
+    ip.set_defaults(func=cmd_inspect)
     fit_cmd.add_parser(sub)
     osim_target.add_parser(sub)
     from .analysis import add_parser

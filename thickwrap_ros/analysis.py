@@ -28,14 +28,7 @@ import time
 import numpy as np
 
 from . import bag
-from .config import (
-    coerce,
-    ConfigError,
-    default_config_path,
-    load_model,
-    load_parameters,
-    NODE_PARAMS,
-)
+from .config import ConfigError, default_config_path, load_model, load_parameters, node_setting
 from .model_file import MuscleSpec
 
 #: Highest rate of the contours in ``review.rrd`` [Hz of stamp time].
@@ -101,13 +94,10 @@ class Settings:
 
 
 def settings(config: str | None = None) -> Settings:
-    """Read the muscles and the node's parameters from a params file (default deltoid.yaml)."""
+    """Read the muscles and the node's parameters from a params file (default shoulder.yaml)."""
     path = config or default_config_path()
     params = load_parameters(path)
-    defaults = load_parameters(default_config_path())
-    vals = {}
-    for name in ('frame_id', 'max_joint_velocity', 'integrator'):
-        vals[name] = coerce(name, NODE_PARAMS[name], params.get(name, defaults.get(name)))
+    vals = {n: node_setting(params, n) for n in ('frame_id', 'max_joint_velocity', 'integrator')}
     mf = load_model(path)
     return Settings(mf.muscles, joint_name=mf.joint.name, config_path=path, **vals)
 
@@ -372,7 +362,7 @@ def process(
     Return one pyarrow Table per muscle for a recording (the node's answers, row by row).
 
     ``path_or_arrays``: a bag folder, an .mcap or .csv file, or a mapping of arrays (see
-    :func:`from_arrays`). ``config``: a params file (default config/deltoid.yaml).
+    :func:`from_arrays`). ``config``: a params file (default config/shoulder.yaml).
     """
     st, rec, results = analyse(path_or_arrays, config, joint_topic, excitation_topics, batch)
     return {r.name: to_table(r, rec, st) for r in results}
@@ -690,7 +680,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser('process', help='answer a recording (bag, MCAP or CSV) offline')
     p.add_argument('input', help='rosbag2 folder (MCAP or SQLite 3), .mcap file, or .csv')
     p.add_argument('--out', required=True, help='output folder')
-    p.add_argument('--config', default=None, help='params file (default: config/deltoid.yaml)')
+    p.add_argument('--config', default=None, help='params file (default: config/shoulder.yaml)')
     p.add_argument('--joint-topic', default=None,
                    help='JointState topic (default: the only one in the bag)')
     p.add_argument('--excitation-topic', action='append', default=[], metavar='M:T',

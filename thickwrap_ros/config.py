@@ -2,11 +2,11 @@
 The parameter table of ``thickwrap_node`` and ``abduction_source``, and its checks, without ROS.
 
 Every parameter is declared from one table of ``spec.Spec``: ``NODE_PARAMS`` (the node's
-own settings), ``model_file.KEYS`` (the model: joint, surfaces, muscles) and
-``SOURCE_PARAMS``. Each gives the type, the description with its unit, the range or the
-choices, and whether the parameter may change at runtime. The values themselves come from
-the params files in ``config/`` (``deltoid.yaml`` for the node, ``abduction_source.yaml``
-for the source), which are the single source of the defaults.
+own settings, with their defaults), ``model_file.KEYS`` (the model: joint, surfaces,
+muscles) and ``SOURCE_PARAMS``. Each gives the type, the description with its unit, the
+range or the choices, and whether the parameter may change at runtime. The model's default
+values come from the default preset, ``config/shoulder.yaml``; the source's from
+``config/abduction_source.yaml``.
 
 Every value is checked by ``spec.coerce``, which accepts an integer literal for a double
 (``rate_hz:=100``) and raises ``ConfigError`` with the parameter's name and the reason. A
@@ -29,9 +29,13 @@ SOURCE_NAME = 'abduction_source'
 
 
 NODE_PARAMS: dict[str, Spec] = {
-    'frame_id': Spec('string', 'frame of the states, contours and markers', True, nonempty=True),
+    'frame_id': Spec(
+        'string', 'frame of the states, contours and markers', True, nonempty=True,
+        default='shoulder',
+    ),
     'contour_rate_hz': Spec(
-        'double', 'rate of the contour, the marker and the Rerun contour [Hz]', True, 0.1, 1000.0
+        'double', 'rate of the contour, the marker and the Rerun contour [Hz]', True, 0.1,
+        1000.0, default=30.0,
     ),
     'stamp_source': Spec(
         'string',
@@ -39,6 +43,7 @@ NODE_PARAMS: dict[str, Spec] = {
         'receive time, with a warning) or receive (the receive time)',
         True,
         choices=('header', 'receive'),
+        default='header',
     ),
     'max_joint_velocity': Spec(
         'double',
@@ -47,6 +52,7 @@ NODE_PARAMS: dict[str, Spec] = {
         0.0,
         1e4,
         low_open=True,
+        default=50.0,
     ),
     'rrd_path': Spec(
         'string',
@@ -54,18 +60,19 @@ NODE_PARAMS: dict[str, Spec] = {
         'defaulting to ~/.ros), a path, or empty for none; an existing file is never '
         'overwritten (_1, _2, ... is appended)',
         False,
+        default='auto',
     ),
     'rrd_max_mb': Spec(
         'double', 'size past which the recording rolls over to <stem>_001.rrd, ... [MB]',
-        False, 0.0, 1e6, low_open=True,
+        False, 0.0, 1e6, low_open=True, default=1024.0,
     ),
     'rerun_connect': Spec(
         'string', 'gRPC URL of a running Rerun viewer to stream to as well as the file, e.g. '
-        'rerun+http://127.0.0.1:9876/proxy; empty for none', False,
+        'rerun+http://127.0.0.1:9876/proxy; empty for none', False, default='',
     ),
     'rerun_python': Spec(
         'string', 'interpreter that runs the Rerun writer (with rerun-sdk and numpy 2); empty: '
-        'this one', False,
+        'this one', False, default='',
     ),
     'integrator': Spec(
         'string',
@@ -73,6 +80,7 @@ NODE_PARAMS: dict[str, Spec] = {
         'or reference (scipy DOP853)',
         False,
         choices=('auto', 'fast', 'reference'),
+        default='auto',
     ),
 }
 
@@ -87,10 +95,10 @@ SOURCE_PARAMS: dict[str, Spec] = {
         'double', 'JointState publishing rate [Hz]', False, 0.0, 10000.0, low_open=True
     ),
     'cycles': Spec('double', 'cycles to play; 0 runs until interrupted', False, 0.0, 1e9),
-    'excitation_topic': Spec(
-        'string',
-        'topic of the excitation that follows the cycle (std_msgs/Float64, 0..1); '
-        'empty publishes none',
+    'excitation_topics': Spec(
+        'string_array',
+        'topics of the excitation that follows the cycle (std_msgs/Float64, 0..1), one per '
+        'muscle; [] publishes none',
         False,
     ),
     'csv_path': Spec(
@@ -109,13 +117,31 @@ SOURCE_PARAMS: dict[str, Spec] = {
     'topic': Spec('string', 'JointState topic of the bag to replay; empty: the only one', False),
     'loop': Spec('bool', 'replay the bag again and again, stamps going on forward', False),
     'wait_for_subscriber_s': Spec(
-        'double', 'longest wait for that subscriber; then it starts anyway, with a warning [s]',
+        'double', 'longest wait for that subscriber; then it starts anyway, with a warning, '
+        'or exits 1 with require_subscriber [s]',
         False, 0.0, 3600.0,
+    ),
+    'require_subscriber': Spec(
+        'bool', 'exit 1 instead of starting when that subscriber has not come within '
+        'wait_for_subscriber_s', False,
     ),
 }
 
 
-def default_config_path(name: str = 'deltoid.yaml') -> str:
+#: The default model of the node, the launch file and the commands: the anatomical preset.
+DEFAULT_CONFIG = 'shoulder.yaml'
+#: The thesis' deltoid (section 6.6), for ``validate`` and the thesis figures.
+THESIS_CONFIG = 'deltoid.yaml'
+
+
+def node_setting(params: dict, name: str):
+    """Return the checked value of node setting ``name`` from ``params``, or its default."""
+    spec = NODE_PARAMS[name]
+    value = params.get(name)
+    return coerce(name, spec, spec.default if value is None else value)
+
+
+def default_config_path(name: str = DEFAULT_CONFIG) -> str:
     """Return config/<name> of the source tree, or of the installed share directory."""
     here = os.path.dirname(os.path.abspath(__file__))
     src = os.path.join(os.path.dirname(here), 'config', name)
@@ -158,7 +184,7 @@ def load_parameters(path: str | None = None, node_name: str = NODE_NAME) -> dict
 
 def load_model(path: str | None = None, solve: bool = True) -> ModelFile:
     """
-    Return the checked model of a params file (default: config/deltoid.yaml).
+    Return the checked model of a params file (default: config/shoulder.yaml).
 
     The node's own settings (``NODE_PARAMS``) may stand beside the model. With ``solve``,
     every muscle must also pass the trial solve over the joint's range
@@ -176,7 +202,7 @@ def load_model(path: str | None = None, solve: bool = True) -> ModelFile:
 
 
 def load_muscles(path: str | None = None) -> list[MuscleSpec]:
-    """Return the checked muscles of a params file (default: config/deltoid.yaml)."""
+    """Return the checked muscles of a params file (default: config/shoulder.yaml)."""
     return list(load_model(path).muscles)
 
 
@@ -205,13 +231,13 @@ def parameter_table_markdown() -> str:
     ]
     return '\n'.join(
         [
-            '### thickwrap_node (`config/deltoid.yaml`)',
+            '### thickwrap_node',
             '',
             *head,
-            *rows(NODE_PARAMS, defaults),
+            *rows(NODE_PARAMS, {k: s.default for k, s in NODE_PARAMS.items()}),
             '',
-            'The model (`thickwrap_ros/model_file.py`; a muscle has the fields of its profile '
-            'only, a surface those of its shape):',
+            f'The model (`thickwrap_ros/model_file.py`; defaults from `config/{DEFAULT_CONFIG}`; '
+            'a muscle has the fields of its profile only, a surface those of its shape):',
             '',
             *head,
             *rows(KEYS['joint'], defaults['joint'], 'joint.'),

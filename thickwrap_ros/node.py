@@ -42,7 +42,7 @@ from std_msgs.msg import Float64
 from thickwrap_msgs.msg import MuscleContour, MuscleState
 from visualization_msgs.msg import MarkerArray
 
-from . import conversion, parameters, ros_init
+from . import compile_kernels, conversion, parameters, ros_init
 from . import model_file
 from .config import (
     coerce,
@@ -95,14 +95,20 @@ class MuscleIO:
         self.last_status = 'none yet'
 
 
-class ThickWrapNode(Node):
+class ThickWrapNode(parameters.NamesUnknownParameters, Node):
     """JointState in, thick-wrap muscle state out (see the module docstring)."""
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self.fqn = self.get_fully_qualified_name()
+        if compile_kernels.pending():
+            self.get_logger().info(
+                'compiling solver kernels (first start after an install; about '
+                f'{compile_kernels.estimate_s():.0f} s; python -m thickwrap_ros compile does '
+                'it ahead)'
+            )
         defaults = load_parameters(default_config_path())
-        p = {n: parameters.declare(self, n, s, defaults.get(n)) for n, s in NODE_PARAMS.items()}
+        p = {n: parameters.declare(self, n, s, s.default) for n, s in NODE_PARAMS.items()}
         self.frame_id = p['frame_id']
         self.stamp_source = p['stamp_source']
         self.max_joint_velocity = p['max_joint_velocity']
@@ -122,10 +128,10 @@ class ThickWrapNode(Node):
         self._pending: dict = {}
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        self.received = 0  # JointState messages taken from the subscription
         self.skipped = 0
         self.skip_warned = False
         self.zero_stamp_warned = False
-        self.restart_warned = False
         self._jump_handle = None
         if self.get_parameter('use_sim_time').value:
             self._watch_clock()
@@ -153,7 +159,7 @@ class ThickWrapNode(Node):
         Declare the model's parameters (joint, surfaces, muscles) and return the checked model.
 
         A surface's shape and a muscle's profile choose which further parameters exist, so
-        they are declared first. Defaults come from ``config/deltoid.yaml``; a name listed
+        they are declared first. Defaults come from ``config/shoulder.yaml``; a name listed
         in ``surfaces`` or ``muscles`` needs a block there or in the overrides.
         """
         given = parameters.overrides(self)
@@ -369,6 +375,7 @@ class ThickWrapNode(Node):
         return now.to_msg(), now.nanoseconds * 1e-9
 
     def _on_joint_state(self, msg: JointState) -> None:
+        self.received += 1
         js = conversion.joint_sample(msg.name, msg.position, msg.velocity, self.model.joint.name)
         if js is None:
             self.skipped += 1
@@ -404,12 +411,12 @@ class ThickWrapNode(Node):
 
     def _publish(self, mu: MuscleIO, r: Reading, stamp, pose=None) -> None:
         name = mu.cfg.name
-        if r.restarted and not self.restart_warned:
+        if r.restarted:
             self.get_logger().warn(
                 f'{name}: stamp went back to {r.t:.3f} s: stream restarted (bag loop, '
-                'simulator or driver reset); state reset'
+                f'simulator or driver reset; restart {mu.channel.restarts}); state reset',
+                throttle_duration_sec=1.0,
             )
-            self.restart_warned = True
         if r.ok:
             mu.solves += 1
             mu.last_status = 'OK'
@@ -496,7 +503,18 @@ class ThickWrapNode(Node):
             arr.status.append(st)
         self.diag_pub.publish(arr)
 
+    def summary(self) -> str:
+        """Say what came in and what was answered, per muscle (logged at shutdown)."""
+        answered = ', '.join(
+            f'{m} {mu.solves + mu.failures} ({mu.solves} OK)' for m, mu in self.muscles.items()
+        )
+        return (
+            f'received {self.received} JointState messages ({self.skipped} without '
+            f'{self.model.joint.name!r}); answered: {answered}'
+        )
+
     def close(self) -> None:
+        print(f'thickwrap_node: {self.summary()}', file=sys.stderr)
         if self.rerun is not None:
             self.rerun.close()
             print(f'thickwrap_node: Rerun recording complete: {self.rerun.path}', file=sys.stderr)

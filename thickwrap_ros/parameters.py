@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import yaml
 
 from .config import coerce, ConfigError, Spec
@@ -56,6 +56,27 @@ def unknown_overrides(node) -> list[str]:
         for k in overrides(node)
         if k not in declared and k not in BUILT_IN and not k.startswith('qos_overrides.')
     )
+
+
+class NamesUnknownParameters:
+    """
+    Node mix-in: setting an undeclared parameter is refused with a reason that names it.
+
+    rclpy's own refusal reads ``Invalid access to undeclared parameter(s): []`` (the list it
+    prints is an exhausted generator), which names nothing.
+    """
+
+    def set_parameters_atomically(self, parameter_list):
+        for prm in parameter_list:
+            if not self.has_parameter(prm.name):
+                return SetParametersResult(successful=False, reason=self._unknown(prm.name))
+        return super().set_parameters_atomically(parameter_list)
+
+    def _unknown(self, name: str) -> str:
+        head = name.partition('.')[0]
+        known = sorted(n for n in self._parameters if n.startswith(f'{head}.'))
+        where = f' (the block {head} has: {", ".join(known)})' if known else ''
+        return f'{name} is not a parameter of {self.get_name()}{where}'
 
 
 def _params_files(args) -> list[str]:

@@ -103,3 +103,58 @@ def _views(reader) -> dict:
             list(d.get('ViewContents:query', [])),
         )
     return views
+
+
+class MuscleCount(NamedTuple):
+    """What a recording holds of one muscle's answers."""
+
+    answered: int  # samples with a status row
+    ok: int  # of them OK
+    first: float  # stamp of the first OK sample [s] (NaN: none)
+    last: float  # stamp of the last OK sample [s] (NaN: none)
+
+
+def count_samples(rec: Recording) -> dict:
+    """Return {muscle: MuscleCount} from the ``series/status/<muscle>`` rows of a recording."""
+    out = {}
+    prefix = 'series/status/'
+    for ent, (t, status) in rec.series.items():
+        if not ent.startswith(prefix):
+            continue
+        ok = t[status == 0]
+        first, last = (float(ok[0]), float(ok[-1])) if len(ok) else (np.nan, np.nan)
+        out[ent[len(prefix):]] = MuscleCount(len(t), len(ok), first, last)
+    return out
+
+
+def check_recording(path: str, expected: int | None = None) -> tuple[bool, str]:
+    """
+    Say what ``path`` holds: ``recorded N of M samples (T s of motion): PATH``.
+
+    N is the smallest number of OK samples over the muscles; with ``expected`` (M) the check
+    fails when any muscle has fewer. Returns (ok, text); a missing, empty or unreadable file,
+    or one without samples, fails with the reason.
+    """
+    import os
+
+    if not os.path.exists(path):
+        return False, f'no recording at {path}'
+    if os.path.getsize(path) == 0:
+        return False, f'{path} is empty'
+    try:
+        counts = count_samples(read_rrd(path))
+    except Exception as exc:  # noqa: BLE001 - rerun's reader raises several types
+        return False, f'{path} cannot be read: {exc}'
+    if not counts:
+        return False, f'{path} holds no samples'
+    n = min(c.ok for c in counts.values())
+    spans = [c.last - c.first for c in counts.values() if c.ok]
+    span = max(spans) if spans else 0.0
+    of = f' of {expected}' if expected is not None else ''
+    text = f'recorded {n}{of} samples ({span:.2f} s of motion): {path}'
+    if len(counts) > 1:
+        text += ' [' + ', '.join(f'{m} {c.ok}' for m, c in counts.items()) + ']'
+    if expected is not None and n < expected:
+        short = [f'{m}: {expected - c.ok} missing' for m, c in counts.items() if c.ok < expected]
+        return False, f'{text}; short of what was published ({", ".join(short)})'
+    return True, text

@@ -6,7 +6,7 @@ Publishes ``joint_states`` (joint ``joint_name``) for a smooth abduction cycle
     theta(t) = min_angle + (max_angle - min_angle) (1 - cos(2 pi f t)) / 2
 
 with its analytic velocity, at ``rate_hz``, and an excitation that follows the same cycle
-on ``excitation_topic`` (default ``deltoid/excitation``). With ``csv_path`` set it replays
+on each of ``excitation_topics`` (default: the muscles of ``config/shoulder.yaml``). With ``csv_path`` set it replays
 a CSV by its time column instead (format: ``thickwrap_ros.replay``; rows stamped at their
 scheduled times, ``cycles`` loops, going on forward in time). With ``bag`` set
 it replays the JointState topic ``topic`` (default: the only one) of a rosbag2 recording
@@ -16,7 +16,10 @@ recorded header stamp; with ``loop`` the recording starts again and its stamps g
 forward by one recording length (plus one sample interval) per pass, so a subscriber never
 sees time go back. It stops after ``cycles`` cycles (0 runs until interrupted; for a bag, a
 cycle is one pass). The cycle starts when ``joint_states`` has a subscriber, or after
-``wait_for_subscriber_s``. Topic names are relative, so the source follows its namespace.
+``wait_for_subscriber_s`` (with ``require_subscriber``, it exits 1 instead). At its end it
+logs how many JointState messages it published. With ``use_sim_time`` it warns while no
+``/clock`` has arrived: its timer does not run until one does. Topic names are relative, so
+the source follows its namespace.
 Parameters: ``config.SOURCE_PARAMS``, defaults in
 ``config/abduction_source.yaml``.
 """
@@ -27,6 +30,7 @@ import math
 import sys
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -47,6 +51,12 @@ from .replay import load_csv, Schedule
 MATCH_SETTLE_S = 0.3
 #: Period of the replay timer [s]: a message is published at the first tick after it is due.
 BAG_TICK = 0.001
+#: With use_sim_time, warn every this many seconds of wall time while no /clock has come [s].
+NO_CLOCK_WARN_S = 5.0
+
+
+class NoSubscriber(RuntimeError):
+    """The awaited subscriber did not come within wait_for_subscriber_s (require_subscriber)."""
 
 
 def read_bag(path: str, topic: str = '') -> list:
@@ -78,7 +88,7 @@ def read_bag(path: str, topic: str = '') -> list:
     return out
 
 
-class AbductionSource(Node):
+class AbductionSource(parameters.NamesUnknownParameters, Node):
     """JointState motion source: an abduction cycle, a CSV replay or a bag replay."""
 
     def __init__(self, **kwargs):
@@ -99,6 +109,7 @@ class AbductionSource(Node):
         self.csv_path = p['csv_path']
         self.wait_s = p['wait_for_subscriber_s']
         self.wait_for = p['wait_for']
+        self.require_subscriber = p['require_subscriber']
         self.excitation_constant = p['excitation_constant']
         self.schedule = None
         if self.csv_path:
@@ -118,15 +129,38 @@ class AbductionSource(Node):
             step = span / (len(self.replay) - 1) if len(self.replay) > 1 else 1e7
             self.loop_ns = int(span + step)  # one recording plus one sample interval
         self.js_pub = self.create_publisher(JointState, 'joint_states', 100)
-        topic = p['excitation_topic']
-        self.excitation_pub = self.create_publisher(Float64, topic, 10) if topic else None
+        self.excitation_pubs = [
+            self.create_publisher(Float64, topic, 10) for topic in p['excitation_topics'] if topic
+        ]
         self.k = 0
+        self.first_stamp = self.last_stamp = None
         self.t0 = None
         self.t_wait = None
         self.done = False
         timed = self.replay is not None or self.schedule is not None
         period = BAG_TICK if timed else 1.0 / self.rate
         self.timer = self.create_timer(period, self._tick)
+        if self.get_parameter('use_sim_time').value:
+            self._clock_watch = self.create_timer(
+                NO_CLOCK_WARN_S, self._check_clock, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
+
+    def _check_clock(self) -> None:
+        """Warn while use_sim_time is on and no /clock has come (nothing is published)."""
+        if self.get_clock().now().nanoseconds == 0:
+            self.get_logger().warn(
+                'use_sim_time is true but no /clock has arrived: nothing is published until '
+                'a clock runs (a simulator, or a bag played with its clock)'
+            )
+        else:
+            self.destroy_timer(self._clock_watch)
+
+    def summary(self) -> str:
+        """Say how many JointState messages were published, over how much stamp time."""
+        span = 0.0
+        if self.first_stamp is not None:
+            span = (self.last_stamp - self.first_stamp) * 1e-9
+        return f'published {self.k} JointState messages ({span:.2f} s of motion)'
 
     def sample(self, t: float) -> tuple[float, float, float] | None:
         """Return (angle, velocity, excitation) of the cycle at t [s], or None past its end."""
@@ -154,6 +188,11 @@ class AbductionSource(Node):
                     self.t_wait = now
                 if (now - self.t_wait).nanoseconds * 1e-9 < self.wait_s:
                     return
+                if self.require_subscriber:
+                    raise NoSubscriber(
+                        f'no node {self.wait_for!r} subscribed to {self.js_pub.topic_name} '
+                        f'within wait_for_subscriber_s = {self.wait_s} s'
+                    )
                 self.get_logger().warn(
                     f'no node {self.wait_for!r} subscribed to {self.js_pub.topic_name} after '
                     f'{self.wait_s} s: starting anyway'
@@ -187,15 +226,23 @@ class AbductionSource(Node):
     def _publish(self, stamp, angle: float, velocity: float, excitation) -> None:
         if not math.isnan(self.excitation_constant):
             excitation = self.excitation_constant
-        if self.excitation_pub is not None and excitation is not None:
-            self.excitation_pub.publish(Float64(data=float(excitation)))
+        if excitation is not None:
+            for pub in self.excitation_pubs:
+                pub.publish(Float64(data=float(excitation)))
         msg = JointState()
         msg.header.stamp = stamp
         msg.name = [self.joint_name]
         msg.position = [float(angle)]
         msg.velocity = [float(velocity)]
+        self._send(msg)
+
+    def _send(self, msg: JointState) -> None:
         self.js_pub.publish(msg)
         self.k += 1
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self.first_stamp is None:
+            self.first_stamp = ns
+        self.last_stamp = ns
 
     def _replay_csv(self, elapsed_ns: int) -> None:
         """Publish every CSV row due by ``elapsed_ns``, stamped at its scheduled time."""
@@ -233,14 +280,14 @@ class AbductionSource(Node):
             msg.position = [float(v) for v in m.position]
             msg.velocity = [float(v) for v in m.velocity]
             msg.effort = [float(v) for v in m.effort]
-            self.js_pub.publish(msg)
+            self._send(msg)
             self.next += 1
-            self.k += 1
 
 
 def main(args=None) -> int:
     ros_init.init(args)
     node = None
+    code = 0
     try:
         node = AbductionSource()
         while rclpy.ok() and not node.done:
@@ -251,12 +298,16 @@ def main(args=None) -> int:
         pass
     except ConfigError as exc:
         print(f'abduction_source: invalid parameter: {exc}', file=sys.stderr)
-        return 2
+        code = 2
+    except NoSubscriber as exc:
+        print(f'abduction_source: {exc}', file=sys.stderr)
+        code = 1
     finally:
         if node is not None:
+            print(f'abduction_source: {node.summary()}', file=sys.stderr)
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code
 
 
 if __name__ == '__main__':

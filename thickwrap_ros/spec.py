@@ -31,6 +31,7 @@ class Spec:
     nonempty: bool = False
     low_open: bool = False  # the lower bound itself is excluded
     nan_off: bool = False  # NaN is allowed and means "off"
+    default: object = None  # the value when none is given (None: required, or from a file)
 
     def allowed(self) -> str:
         """Describe the allowed values in words."""
@@ -58,8 +59,10 @@ def _check_number(where: str, spec: Spec, value) -> float:
 
 def coerce(where: str, spec: Spec, value):
     """Return ``value`` converted to the spec's type, or raise ConfigError naming ``where``."""
-    if value is None and spec.kind == 'string_array' and spec.nonempty:
-        raise ConfigError(f'{where} must list at least one name')
+    if value is None and spec.kind == 'string_array':  # ROS gives an empty list as no value
+        if spec.nonempty:
+            raise ConfigError(f'{where} must list at least one name')
+        return []
     if value is None:
         raise ConfigError(f'{where} has no value (it is required: {spec.description})')
     if spec.kind == 'double':

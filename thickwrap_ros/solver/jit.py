@@ -5,11 +5,18 @@ numba's ``njit`` where numba is installed, the identity where it is not.
 ``@jit`` are compiled on first call and cached on disk; without it the same functions run as
 plain Python, and the solver takes the reference path (scipy's ``solve_ivp`` for the inner
 integration, ``wrap.integrate``).
+
+Every compiled function is listed in ``KERNELS``, so that :func:`uncached` can tell, before
+any of them runs, which ones numba would have to compile (no cache file, or one written for
+other sources, another numba or another machine).
 """
 
 from __future__ import annotations
 
 import os
+
+#: Every function compiled with ``@jit`` in this process (numba dispatchers), in import order.
+KERNELS: list = []
 
 try:  # numba is optional: the reference path needs only numpy and scipy
     if os.environ.get('THICKWRAP_NO_JIT'):
@@ -20,7 +27,9 @@ try:  # numba is optional: the reference path needs only numpy and scipy
 
     def jit(fn):
         """Compile fn in nopython mode, cached on disk, without fast-math."""
-        return numba.njit(cache=True, fastmath=False)(fn)
+        dispatcher = numba.njit(cache=True, fastmath=False)(fn)
+        KERNELS.append(dispatcher)
+        return dispatcher
 
 except ImportError:
     JIT = False
@@ -28,3 +37,26 @@ except ImportError:
     def jit(fn):
         """Return fn unchanged (numba is not there)."""
         return fn
+
+
+def name(kernel) -> str:
+    """Return ``module.function`` of a compiled function."""
+    return f'{kernel.py_func.__module__}.{kernel.py_func.__qualname__}'
+
+
+def is_cached(kernel) -> bool:
+    """Tell whether numba's disk cache holds a compiled version of ``kernel``'s current source."""
+    try:
+        return bool(kernel._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - numba's private cache API; unknown means not cached
+        return False
+
+
+def uncached() -> list[str]:
+    """Return the names of the loaded kernels that numba would compile on their first call."""
+    return [name(k) for k in KERNELS if not is_cached(k)]
+
+
+def uncompiled() -> list[str]:
+    """Return the names of the loaded kernels that have not been compiled in this process."""
+    return [name(k) for k in KERNELS if not k.signatures]
