@@ -29,34 +29,22 @@ from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
-import yaml
+from thickwrap_ros.config import excitation_topics
 
 PACKAGE = 'thickwrap_ros'
 
 
-def muscles_of(config_path: str) -> list:
-    """Return the ``muscles`` listed in a params file (keyed ``/**:`` or by a node name)."""
-    with open(config_path, encoding='utf-8') as fh:
-        data = yaml.safe_load(fh) or {}
-    for block in data.values():
-        params = block.get('ros__parameters', {}) if isinstance(block, dict) else {}
-        if 'muscles' in params:
-            return [str(m) for m in params['muscles']]
-    return []
-
-
 def _source(context):
     """abduction_source with an excitation topic for every muscle of the chosen config."""
-    share = get_package_share_directory(PACKAGE)
-    config = LaunchConfiguration('config').perform(context)
-    topics = [f'{m}/excitation' for m in muscles_of(config)]
+    topics = excitation_topics(LaunchConfiguration('config').perform(context))
     return [
         Node(
             package=PACKAGE,
             executable='abduction_source',
             namespace=LaunchConfiguration('namespace'),
             parameters=[
-                os.path.join(share, 'config', 'abduction_source.yaml'),
+                os.path.join(get_package_share_directory(PACKAGE), 'config',
+                             'abduction_source.yaml'),
                 {
                     'use_sim_time': ParameterValue(
                         LaunchConfiguration('use_sim_time'), value_type=bool

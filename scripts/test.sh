@@ -12,8 +12,13 @@ if [ ! .venv/.opensim-installed -nt requirements-opensim.txt ] \
   touch .venv/.opensim-installed
 fi
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-71}
+# the whole suite, unless the arguments name test files or folders of their own
+where=(test)
+for a in "$@"; do
+  [ -e "${a%%::*}" ] && where=()
+done
 set +e
-python -m pytest -q test "$@"
+python -m pytest -q "${where[@]}" "$@"
 rc=$?
 set -e
 if [ "$rc" -eq 5 ]; then

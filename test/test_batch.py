@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from thickwrap_ros import analysis
-from thickwrap_ros.config import load_muscles
+from thickwrap_ros.config import load_muscles, thesis_config_path
 from thickwrap_ros.solver import batch
 from thickwrap_ros.solver.channel import MuscleChannel
 from thickwrap_ros.solver.drives import HumerusDrive
@@ -25,7 +25,7 @@ def lifting_channel():
         deltoid_parabola(0.0, 0.01, 0.16, 0.5),
         HumerusDrive((0.01, 0.045), (-0.02, 0.0), 0.1125),
     )
-    return MuscleChannel(model, load_muscles()[0].hill, -0.2, 1.9)
+    return MuscleChannel(model, load_muscles(thesis_config_path())[0].hill, -0.2, 1.9)
 
 
 def trajectory():
@@ -95,7 +95,7 @@ def test_batch_matches_the_channel_across_liftoff_and_touchdown():
 
 def test_process_tables_agree_between_the_paths():
     t, th, vel, u = trajectory()
-    base = analysis.settings()
+    base = analysis.settings(thesis_config_path())
     m = base.muscles[0].with_values(bmax=0.01, origin=(0.01, 0.045))
     lifting = dataclasses.replace(m, joint=dataclasses.replace(m.joint, max_angle=1.9))
     # the geometry of lifting_channel

@@ -33,3 +33,5 @@ def test_bench_smoke_runs_and_is_finite():
     assert data['node_answered_fraction'] > 0
     for key in ('samples_per_s', 'channel_samples_per_s', 'speedup', 'one_hour_1khz_s'):
         assert math.isfinite(data['process'][key]) and data['process'][key] > 0, key
+    # the smoke run times the warm start only (the cold one compiles for a minute)
+    assert data['startup']['warm_ready_s'] > 0

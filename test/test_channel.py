@@ -4,12 +4,12 @@ import math
 
 import pytest
 
-from thickwrap_ros.config import load_muscles
+from thickwrap_ros.config import load_muscles, thesis_config_path
 from thickwrap_ros.solver.channel import MuscleChannel, Status
 from thickwrap_ros.solver.muscle import Activation, muscle_force
 from thickwrap_ros.solver.tracker import Tracker
 
-CFG = load_muscles()[0]
+CFG = load_muscles(thesis_config_path())[0]
 
 
 @pytest.fixture()

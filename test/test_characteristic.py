@@ -3,7 +3,7 @@
 import numpy as np
 
 from thickwrap_ros.characteristic import characteristic_curves, thin_string_model
-from thickwrap_ros.config import load_muscles
+from thickwrap_ros.config import load_muscles, thesis_config_path
 from thickwrap_ros.solver.tracker import Tracker
 
 
@@ -12,7 +12,7 @@ def _length(model, theta):
 
 
 def test_curves_match_finite_differences_of_the_length():
-    cfg = load_muscles()[0]
+    cfg = load_muscles(thesis_config_path())[0]
     c = characteristic_curves(cfg, n=9)
     assert np.all(np.isfinite(c.moment_arm)) and np.all(np.isfinite(c.thin_string))
     np.testing.assert_allclose(c.theta[[0, -1]], [cfg.min_angle, cfg.max_angle])
@@ -28,7 +28,7 @@ def test_curves_match_finite_differences_of_the_length():
 
 
 def test_thin_string_arm_equals_its_line_of_action_and_differs_from_the_thick_arm():
-    cfg = load_muscles()[0]
+    cfg = load_muscles(thesis_config_path())[0]
     c = characteristic_curves(cfg, n=7)
     thin = thin_string_model(cfg.model())
     assert thin.profile.c0 == 0.0 and thin.profile.nu == 0.0

@@ -11,9 +11,10 @@ import sys
 import pytest
 
 from thickwrap_ros import model_file
-from thickwrap_ros.config import ConfigError, load_model
+from thickwrap_ros.config import ConfigError, load_model, thesis_config_path
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+THESIS = thesis_config_path()
 
 
 def run(*args):
@@ -23,7 +24,8 @@ def run(*args):
 
 
 def test_sweep_json():
-    r = run('sweep', '--start-deg', '0', '--stop-deg', '80', '--steps', '9', '--format', 'json')
+    r = run('sweep', '--config', THESIS, '--start-deg', '0', '--stop-deg', '80', '--steps', '9',
+            '--format', 'json')
     assert r.returncode == 0, r.stderr
     recs = json.loads(r.stdout)['records']
     assert len(recs) == 9
@@ -48,7 +50,8 @@ def test_sweep_json():
 
 
 def test_sweep_csv_and_out_of_range():
-    r = run('sweep', '--start-deg', '50', '--stop-deg', '150', '--steps', '3', '--format', 'csv')
+    r = run('sweep', '--config', THESIS, '--start-deg', '50', '--stop-deg', '150', '--steps', '3',
+            '--format', 'csv')
     rows = list(csv.DictReader(io.StringIO(r.stdout)))
     assert [row['status'] for row in rows] == ['OK', 'OK', 'OUT_OF_RANGE']
     assert r.returncode == 3
@@ -70,7 +73,7 @@ def test_validate_json():
 
 
 def test_bad_config_names_the_field(tmp_path):
-    base = model_file.flat(load_model())
+    base = model_file.flat(load_model(thesis_config_path()))
     for key, value, text in (
         ('humeral_head.a1', -1.0, 'humeral_head.a1'),
         ('deltoid.bmax', -0.01, 'deltoid.bmax'),
@@ -108,10 +111,10 @@ def test_sweep_all_prints_every_muscle_and_the_net_torque():
         assert row['theta'] == each[0]['theta']
         assert row['torque'] == pytest.approx(sum(e['torque'] for e in each), rel=1e-12)
         assert row['torque'] > 0.0  # the deltoid abducts at half activation
-    r = run('sweep', '--muscle', 'all', '--steps', '2', '--format', 'csv')
+    r = run('sweep', '--config', THESIS, '--muscle', 'all', '--steps', '2', '--format', 'csv')
     rows = list(csv.DictReader(io.StringIO(r.stdout)))
     assert [x['muscle'] for x in rows] == ['deltoid', 'deltoid', 'sum', 'sum']
-    r = run('sweep', '--muscle', 'nope')
+    r = run('sweep', '--config', THESIS, '--muscle', 'nope')
     assert r.returncode == 2 and "no muscle named 'nope'" in r.stderr and 'deltoid' in r.stderr
 
 

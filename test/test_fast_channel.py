@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from thickwrap_ros.config import load_muscles
+from thickwrap_ros.config import load_muscles, thesis_config_path
 from thickwrap_ros.fast_channel import FastChannel
 from thickwrap_ros.solver import batch
 
@@ -35,7 +35,7 @@ def _stream():
 
 @pytest.mark.skipif(not batch.available(), reason='numba disabled: no compiled path')
 def test_fast_channel_agrees_with_the_pure_channel_sample_by_sample():
-    cfg = load_muscles()[0]
+    cfg = load_muscles(thesis_config_path())[0]
     pure = cfg.channel('auto', 50.0)
     fast = FastChannel(cfg.channel('auto', 50.0))
     samples = _stream()
@@ -61,7 +61,7 @@ def test_fast_channel_agrees_with_the_pure_channel_sample_by_sample():
 
 @pytest.mark.skipif(not batch.available(), reason='numba disabled: no compiled path')
 def test_a_reset_made_elsewhere_starts_a_fresh_stream():
-    cfg = load_muscles()[0]
+    cfg = load_muscles(thesis_config_path())[0]
     pure = cfg.channel('auto', 50.0)
     fast = FastChannel(cfg.channel('auto', 50.0))
     for k in range(20):
@@ -89,7 +89,7 @@ def test_a_compile_failure_turns_the_compiled_call_off_and_answers_through_the_c
 
     monkeypatch.setattr(fast_channel, 'COMPILE_ERROR', None)
     monkeypatch.setattr(batch, '_trajectory', fails)
-    cfg = load_muscles()[0]
+    cfg = load_muscles(thesis_config_path())[0]
     fast = FastChannel(cfg.channel('auto', 50.0))
     assert fast.warm_up() == 'RuntimeError: no compiled object yet'
     later = FastChannel(cfg.channel('auto', 50.0))  # the process knows: no second try

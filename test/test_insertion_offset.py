@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from thickwrap_ros.config import load_muscles
+from thickwrap_ros.config import load_muscles, thesis_config_path
 from thickwrap_ros.solver import constraints, kernel
 from thickwrap_ros.solver.drives import DriveState, HumerusDrive, ZERO
 from thickwrap_ros.solver.pose import Model
 from thickwrap_ros.solver.tracker import line_of_action_moment_arm, Tracker
 
-BASE = load_muscles()[0].model('fast')
+BASE = load_muscles(thesis_config_path())[0].model('fast')
 
 
 def with_offset(offset, integrator='fast', rhythm=1.0):

@@ -22,12 +22,14 @@ from rclpy.parameter import parameter_value_to_python
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LAUNCH = os.path.join(ROOT, 'launch', 'thickwrap.launch.py')
 PACKAGE = 'thickwrap_ros'
-#: The launch arguments and their defaults, as issue 12 specifies them ('config' is the
-#: shipped config/deltoid.yaml, checked on its own).
+#: The launch arguments and their defaults ('config' is the shipped config/shoulder.yaml,
+#: checked on its own).
 ARGUMENTS = {
     'namespace': '',
+    'joint_states': 'joint_states',
     'use_sim_time': 'false',
     'rrd_path': 'auto',
+    'rerun_python': '',
     'start_source': 'true',
 }
 
@@ -124,11 +126,11 @@ def test_arguments_and_their_defaults(tree):
         assert tree.constant(kw['description']), f'{name} has no description'
 
 
-def test_config_defaults_to_the_shipped_deltoid_yaml(tree):
+def test_config_defaults_to_the_shipped_shoulder_yaml(tree):
     expr = _declared(tree)['config']['default_value']
     # the source tree has the share directory's layout (setup.py installs config/*.yaml)
     path = tree.evaluate(expr, share_dir=ROOT)
-    assert path == os.path.join(ROOT, 'config', 'deltoid.yaml') and os.path.isfile(path)
+    assert path == os.path.join(ROOT, 'config', 'shoulder.yaml') and os.path.isfile(path)
 
 
 def test_every_launch_configuration_is_declared_and_used(tree):
@@ -152,6 +154,33 @@ def test_it_starts_the_package_executables(tree):
     assert _call_name(cond) == 'IfCondition'
     assert tree.launch_configuration(cond.args[0]) == 'start_source'
     assert 'condition' not in nodes['thickwrap_node']
+    # both nodes take the JointState topic from the joint_states argument
+    for exe, kw in nodes.items():
+        remaps = tree.resolve(kw['remappings'])
+        pairs = [tree.resolve(e) for e in remaps.elts]
+        assert [(tree.constant(p.elts[0]), tree.launch_configuration(p.elts[1]))
+                for p in pairs] == [('joint_states', 'joint_states')], exe
+
+
+def test_the_source_excites_every_muscle_of_the_chosen_config(tree):
+    from thickwrap_ros.config import ConfigError, excitation_topics
+
+    # the launch file passes excitation_topics(config) to abduction_source
+    source = next(_kwargs(c) for c in tree.calls_to('Node')
+                  if tree.constant(_kwargs(c)['executable']) == 'abduction_source')
+    topics = _parameter_dicts(tree, source)['excitation_topics']
+    assert _call_name(topics) == 'excitation_topics'
+    assert tree.launch_configuration(tree.resolve(topics.args[0]).func.value) == 'config'
+    shoulder = os.path.join(ROOT, 'config', 'shoulder.yaml')
+    assert excitation_topics(shoulder) == ['middle_deltoid/excitation',
+                                           'supraspinatus/excitation']
+    assert excitation_topics(os.path.join(ROOT, 'config', 'deltoid.yaml')) == [
+        'deltoid/excitation']
+    with pytest.raises(ConfigError, match='muscles must be a list'):
+        bad = tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False)
+        bad.write('/**:\n  ros__parameters:\n    muscles: 3\n')
+        bad.close()
+        excitation_topics(bad.name)
 
 
 def _parameter_dicts(tree, node_kwargs):
@@ -168,12 +197,14 @@ def test_parameter_types(tree):
     nodes = {tree.constant(_kwargs(c)['executable']): _kwargs(c) for c in tree.calls_to('Node')}
     expect = {
         'thickwrap_node': {'use_sim_time': ('use_sim_time', 'bool'),
-                           'rrd_path': ('rrd_path', 'str')},
+                           'rrd_path': ('rrd_path', 'str'),
+                           'rerun_python': ('rerun_python', 'str')},
         'abduction_source': {'use_sim_time': ('use_sim_time', 'bool')},
     }
+    computed = {'abduction_source': {'excitation_topics'}, 'thickwrap_node': set()}
     for exe, params in expect.items():
         given = _parameter_dicts(tree, nodes[exe])
-        assert set(given) == set(params), exe
+        assert set(given) == set(params) | computed[exe], exe
         for name, (argument, vtype) in params.items():
             value = given[name]
             # a typed ParameterValue: a bare LaunchConfiguration would be read as YAML
@@ -190,7 +221,7 @@ def test_params_files_it_names_are_shipped(tree):
         if any(_call_name(a) == 'get_package_share_directory'
                for a in map(tree.resolve, call.args) if isinstance(a, ast.Call)):
             named.add(os.path.relpath(tree.evaluate(call, share_dir=share), share))
-    assert named == {'config/deltoid.yaml', 'config/abduction_source.yaml'}
+    assert named == {'config/shoulder.yaml', 'config/abduction_source.yaml'}
     assert all(os.path.isfile(os.path.join(ROOT, p)) for p in named), named
 
 
@@ -212,7 +243,7 @@ def _node_param(args, name, namespace, param, default):
 
 
 @pytest.mark.parametrize('name, file, param, value, unset, other', [
-    ('thickwrap_node', 'deltoid.yaml', 'frame_id', 'shoulder', 'unset', 'other'),
+    ('thickwrap_node', 'shoulder.yaml', 'joint.name', 'shoulder_abduction', 'unset', 'other'),
     ('abduction_source', 'abduction_source.yaml', 'rate_hz', 100.0, -1.0, 7.0),
 ])
 def test_shipped_params_files_apply_in_any_namespace_and_name(tmp_path, name, file, param,
@@ -223,7 +254,10 @@ def test_shipped_params_files_apply_in_any_namespace_and_name(tmp_path, name, fi
         assert got == value, (node_name, namespace)
     # a file keyed by node name, by contrast, is ignored in a namespace
     keyed = tmp_path / 'keyed.yaml'
-    keyed.write_text(f'{name}:\n  ros__parameters:\n    {param}: {other}\n')
+    keyed.write_text(f'{name}:\n  ros__parameters:\n    {param}: {other}\n'
+                     if '.' not in param else
+                     f'{name}:\n  ros__parameters:\n    {param.split(".")[0]}:\n'
+                     f'      {param.split(".")[1]}: {other}\n')
     assert _node_param(['--params-file', str(keyed)], name, '', param, unset) == other
     assert _node_param(['--params-file', str(keyed)], name, '/arm', param, unset) == unset
 
@@ -281,12 +315,13 @@ def test_real_launch_where_launch_ros_exists(tmp_path):
     ctx = LaunchContext()
     defaults = {n: ''.join(s.perform(ctx) for s in a.default_value) for n, a in args.items()}
     share = get_package_share_directory(PACKAGE)
-    assert defaults == dict(ARGUMENTS, config=os.path.join(share, 'config', 'deltoid.yaml'))
+    assert defaults == dict(ARGUMENTS, config=os.path.join(share, 'config', 'shoulder.yaml'))
 
     # a launch in a namespace, with its own config, sim time and recording path
     config = tmp_path / 'custom.yaml'
-    with open(os.path.join(ROOT, 'config', 'deltoid.yaml'), encoding='utf-8') as fh:
-        config.write_text(fh.read().replace('frame_id: shoulder', 'frame_id: launch_test'))
+    with open(os.path.join(ROOT, 'config', 'shoulder.yaml'), encoding='utf-8') as fh:
+        config.write_text(fh.read().replace('  ros__parameters:\n',
+                                            '  ros__parameters:\n    frame_id: launch_test\n'))
     rrd = tmp_path / 'launch.rrd'
     env = dict(os.environ, ROS_LOG_DIR=str(tmp_path / 'log'), TMPDIR=str(tmp_path))
     proc = subprocess.Popen(

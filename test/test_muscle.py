@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from thickwrap_ros.config import load_muscles
+from thickwrap_ros.config import load_muscles, thesis_config_path
 from thickwrap_ros.solver.drives import HumerusDrive
 from thickwrap_ros.solver.muscle import (
     Activation,
@@ -20,7 +20,7 @@ from thickwrap_ros.solver.surface import circle
 from thickwrap_ros.solver.thickness import constant
 from thickwrap_ros.solver.tracker import Tracker
 
-HILL = load_muscles()[0].hill
+HILL = load_muscles(thesis_config_path())[0].hill
 
 
 def test_curves_at_their_defining_points():
@@ -60,7 +60,7 @@ def test_slack_muscle_gives_no_force():
 
 
 def test_torque_sign_and_continuity():
-    model = load_muscles()[0].model()
+    model = load_muscles(thesis_config_path())[0].model()
     tr = Tracker(model)
     thetas = np.radians(np.linspace(0, 90, 91))
     torques = []
@@ -102,7 +102,7 @@ def test_arms_agree_for_constant_thickness_without_poisson(integrator):
 
 @pytest.mark.parametrize('theta_deg', [0.0, 45.0, 90.0])
 def test_line_of_action_arm_is_minus_e_cb_dot_di_dtheta(theta_deg):
-    model = load_muscles()[0].model()
+    model = load_muscles(thesis_config_path())[0].model()
     theta = math.radians(theta_deg)
     smp = Tracker(model).update(theta)
     h = 1e-6
@@ -114,7 +114,7 @@ def test_line_of_action_arm_is_minus_e_cb_dot_di_dtheta(theta_deg):
 
 @pytest.mark.parametrize('theta_deg', [0.0, 40.0, 90.0])
 def test_deltoid_moment_arm_from_independent_solves(theta_deg):
-    model = load_muscles()[0].model()
+    model = load_muscles(thesis_config_path())[0].model()
     theta = math.radians(theta_deg)
     h = 1e-5
     # three cold, independent position-level solves

@@ -9,6 +9,7 @@ import dataclasses
 import os
 import signal
 import subprocess
+import threading
 import time
 
 import pytest
@@ -21,12 +22,14 @@ from std_msgs.msg import Float64
 from thickwrap_msgs.msg import MuscleState
 
 from thickwrap_ros import model_file
-from thickwrap_ros.config import load_model, load_muscles, NODE_PARAMS
+from thickwrap_ros.config import load_model, load_muscles, NODE_PARAMS, thesis_config_path
 from thickwrap_ros.node import ThickWrapNode
 from thickwrap_ros.solver.tracker import Tracker
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LIB = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros')
+#: The thesis preset (the node's default is config/shoulder.yaml).
+THESIS_ARGS = ['--params-file', thesis_config_path()]
 NODE = os.path.join(LIB, 'thickwrap_node')
 SOURCE = os.path.join(LIB, 'abduction_source')
 NO_RRD = ['-p', "rrd_path:=''"]
@@ -88,7 +91,7 @@ class Peer:
 
 @pytest.fixture()
 def ctx():
-    rclpy.init()
+    rclpy.init(args=['--ros-args', *THESIS_ARGS])  # the nodes made in it take the thesis preset
     yield
     rclpy.try_shutdown()
 
@@ -127,19 +130,21 @@ def stop(proc):
 @pytest.mark.parametrize(
     'extra, name',
     [
-        (['-p', 'deltoid.b0:=0.01'], 'deltoid.b0'),
-        (['-p', 'contour_rate_hz:=0.0'], 'contour_rate_hz'),
+        ([*THESIS_ARGS, '-p', 'deltoid.b0:=0.01'], 'deltoid.b0'),
+        ([*THESIS_ARGS, '-p', 'contour_rate_hz:=0.0'], 'contour_rate_hz'),
+        # (rcl keeps a params file's value over a -p of another type or an empty list, so
+        # these two go to the default preset)
         (['-p', 'muscles:=[]'], 'muscles'),
-        (['-p', 'muscles:=[posterio]'], "no parameter block for 'posterio'"),
-        (['-p', 'deltoid.poisson:=0.4'], 'deltoid.poisson'),
-        (['-p', "joint.name:=''"], 'joint.name'),
-        (['-p', 'joint_name:=elbow'], 'joint.name'),  # the old schema's name, pointed on
-        (['-p', 'deltoid.a1:=0.05'], 'deltoid.a1 is not a parameter'),
-        (['-p', 'humeral_head.a1:=0.5'], "inside the surface 'humeral_head'"),
-        (['-p', 'deltoid.profile:=wedge'], 'deltoid.profile'),
-        (['-p', 'integrator:=bogus'], 'integrator'),
-        (['-p', 'deltoid.nu:=abc'], 'deltoid.nu'),
-        (['-p', 'max_joint_velocity:=0'], 'max_joint_velocity'),
+        (['-p', 'middle_deltoid.nu:=abc'], 'middle_deltoid.nu'),
+        ([*THESIS_ARGS, '-p', 'muscles:=[posterio]'], "no parameter block for 'posterio'"),
+        ([*THESIS_ARGS, '-p', 'deltoid.poisson:=0.4'], 'deltoid.poisson'),
+        ([*THESIS_ARGS, '-p', "joint.name:=''"], 'joint.name'),
+        ([*THESIS_ARGS, '-p', 'joint_name:=elbow'], 'joint.name'),  # the old schema's name
+        ([*THESIS_ARGS, '-p', 'deltoid.a1:=0.05'], 'deltoid.a1 is not a parameter'),
+        ([*THESIS_ARGS, '-p', 'humeral_head.a1:=0.5'], "inside the surface 'humeral_head'"),
+        ([*THESIS_ARGS, '-p', 'deltoid.profile:=wedge'], 'deltoid.profile'),
+        ([*THESIS_ARGS, '-p', 'integrator:=bogus'], 'integrator'),
+        ([*THESIS_ARGS, '-p', 'max_joint_velocity:=0'], 'max_joint_velocity'),
     ],
 )
 def test_bad_start_value_exits_2_naming_it(extra, name):
@@ -153,7 +158,7 @@ def test_bad_start_value_exits_2_naming_it(extra, name):
 def test_bad_value_in_a_params_file_exits_2(tmp_path):
     p = tmp_path / 'bad.yaml'
     p.write_text('/**:\n  ros__parameters:\n    contour_rate_hz: 0.0\n')
-    r = run_to_exit([NODE, '--ros-args', *NO_RRD, '--params-file', str(p)])
+    r = run_to_exit([NODE, '--ros-args', *THESIS_ARGS, *NO_RRD, '--params-file', str(p)])
     assert r.returncode == 2 and 'contour_rate_hz' in r.stderr.strip().splitlines()[-1]
 
 
@@ -191,7 +196,7 @@ def test_source_takes_integer_literals_for_doubles(ctx):
 
 @pytest.mark.parametrize('b0', [0.0, 0.001, 0.005, 0.01, 0.03])
 def test_b0_at_start_either_runs_or_exits_2_naming_b0(ctx, b0):
-    proc = start([NODE, '--ros-args', *NO_RRD, '-p', f'deltoid.b0:={b0}'])
+    proc = start([NODE, '--ros-args', *THESIS_ARGS, *NO_RRD, '-p', f'deltoid.b0:={b0}'])
     peer = Peer(name=f'b0_peer_{int(b0 * 1e4)}')
     end = time.monotonic() + 20
     while proc.poll() is None and time.monotonic() < end and not peer.states:
@@ -203,7 +208,7 @@ def test_b0_at_start_either_runs_or_exits_2_naming_b0(ctx, b0):
         assert b0 > 0.0, 'the thesis deltoid (b0 = 0) must run'
         assert code == 2 and 'deltoid.b0' in log and 'cut into the surface' in log
         return
-    cfg = load_muscles()[0]
+    cfg = load_muscles(thesis_config_path())[0]
     for k, th in enumerate((cfg.min_angle, 0.0, 0.8, 1.5, cfg.max_angle)):
         out = peer.send(joint_state(100 + k, positions=(th,)))
         assert out.status == MuscleState.OK, out.status_message
@@ -223,7 +228,7 @@ def test_stamp_jump_back_is_a_restart_answered_at_once(live):
     out = peer.send(joint_state(10, positions=(0.9,)))  # bag loop: 1000 s -> 10 s
     assert out.status == MuscleState.OK, out.status_message
     assert (out.header.stamp.sec, out.joint_velocity) == (10, 0.0)
-    ref = Tracker(load_muscles()[0].model()).update(0.9)
+    ref = Tracker(load_muscles(thesis_config_path())[0].model()).update(0.9)
     assert out.length == pytest.approx(ref.pose.length, rel=1e-12)
     assert node.muscles['deltoid'].channel.restarts == 1
     assert peer.send(joint_state(10, 10_000_000, positions=(0.91,))).status == MuscleState.OK
@@ -265,7 +270,7 @@ def test_only_messages_naming_the_joint_are_answered(live):
 
 
 def test_namespace_moves_input_and_outputs(ctx):
-    proc = start([NODE, '--ros-args', *NO_RRD, '-r', '__ns:=/left'])
+    proc = start([NODE, '--ros-args', *THESIS_ARGS, *NO_RRD, '-r', '__ns:=/left'])
     src = start([SOURCE, '--ros-args', '-r', '__ns:=/left', '-p', 'cycles:=0',
                  '-p', 'wait_for_subscriber_s:=30'])
     peer = Peer(name='ns_peer', js_topic='/unused', state_topic='/left/deltoid/state')
@@ -283,7 +288,8 @@ def test_namespace_moves_input_and_outputs(ctx):
 
 
 def test_remapped_input(ctx):
-    proc = start([NODE, '--ros-args', *NO_RRD, '-r', 'joint_states:=/robot/joint_states'])
+    proc = start([NODE, '--ros-args', *THESIS_ARGS, *NO_RRD,
+                  '-r', 'joint_states:=/robot/joint_states'])
     peer = Peer(name='remap_peer', js_topic='/robot/joint_states')
     try:
         peer.connect()
@@ -299,8 +305,10 @@ def test_two_renamed_nodes_report_distinct_diagnostics(ctx, tmp_path):
 
     old = tmp_path / 'old_key.yaml'
     old.write_text('thickwrap_node:\n  ros__parameters:\n    contour_rate_hz: 5.0\n')
-    a = start([NODE, '--ros-args', *NO_RRD, '-r', '__node:=tw_a', '--params-file', str(old)])
-    b = start([NODE, '--ros-args', *NO_RRD, '-r', '__node:=tw_b', '-r', '__ns:=/right'])
+    a = start([NODE, '--ros-args', *THESIS_ARGS, *NO_RRD, '-r', '__node:=tw_a',
+               '--params-file', str(old)])
+    b = start([NODE, '--ros-args', *THESIS_ARGS, *NO_RRD, '-r', '__node:=tw_b',
+               '-r', '__ns:=/right'])
     rx = rclpy.create_node('diag_rx')
     seen = {}
     rx.create_subscription(
@@ -356,7 +364,7 @@ def test_every_runtime_parameter_is_applied_and_every_read_only_refused(live):
     assert not res.successful and 'deltoid.b0' in res.reason and 'cut into' in res.reason
     out = peer.send(joint_state(3000, positions=(0.5,)))
     assert out.status == MuscleState.OK
-    cfg = load_muscles()[0]
+    cfg = load_muscles(thesis_config_path())[0]
     ref = Tracker(cfg.with_values(bmax=0.05).model()).update(0.5)
     assert out.length == pytest.approx(ref.pose.length, rel=1e-12)
     # frame_id, then a Hill field (integer literal): both visible in the next message
@@ -433,7 +441,7 @@ def test_sim_clock_jumping_back_resets_the_streams(ctx):
 def test_markers_have_stable_ids_and_a_colour_per_muscle(ctx):
     from visualization_msgs.msg import Marker, MarkerArray
 
-    base = load_muscles()[0].with_values(bmax=0.025).block()
+    base = load_muscles(thesis_config_path())[0].with_values(bmax=0.025).block()
     copy = [Parameter(f'copy.{k}', value=v) for k, v in base.items()]
     node = ThickWrapNode(parameter_overrides=[
         Parameter('rrd_path', value=''), Parameter('muscles', value=['deltoid', 'copy']), *copy,
@@ -459,7 +467,7 @@ def test_markers_have_stable_ids_and_a_colour_per_muscle(ctx):
         assert by[('deltoid', 0)].type == Marker.LINE_STRIP and len(by[('bone', 0)].points) > 50
         text = by[('deltoid', 1)]
         assert text.type == Marker.TEXT_VIEW_FACING and 'moment arm' in text.text
-        ref = Tracker(load_muscles()[0].model()).update(1.2)
+        ref = Tracker(load_muscles(thesis_config_path())[0].model()).update(1.2)
         assert f'{100 * ref.moment_arm:.2f} cm' in text.text
         assert (text.pose.position.x, text.pose.position.y) == pytest.approx(ref.pose.i)
         assert all(m.header.frame_id == 'shoulder' for m in arrays[-1].markers)
@@ -490,7 +498,7 @@ def test_the_shoulder_preset_runs_in_the_node_with_the_net_torque(ctx):
     """config/shoulder.yaml: two muscles over one head, each published, and their sum."""
     path = os.path.join(ROOT, 'config', 'shoulder.yaml')
     mf = load_model(path)
-    proc = start([NODE, '--ros-args', *NO_RRD, '--params-file', path])
+    proc = start([NODE, '--ros-args', *THESIS_ARGS, *NO_RRD, '--params-file', path])
     peer = Peer(name='shoulder_peer', state_topic='/unused/state')
     torques, states = [], {m: {} for m in mf.muscle_names}
     peer.node.create_subscription(JointState, '/joint_torque', torques.append, 10)
@@ -554,7 +562,7 @@ def test_a_signal_while_streaming_at_1_khz_always_ends_the_node_cleanly():
     try:
         for k, delay in enumerate((0.0, 0.1, 0.25, 0.4, 0.7, 1.0, 1.3, 1.6)):
             proc = subprocess.Popen(
-                [NODE, '--ros-args', *NO_RRD, '--params-file', path],
+                [NODE, '--ros-args', *THESIS_ARGS, *NO_RRD, '--params-file', path],
                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             )
             line, end = '', time.monotonic() + 30.0
@@ -568,3 +576,74 @@ def test_a_signal_while_streaming_at_1_khz_always_ends_the_node_cleanly():
         stop(src)
     assert [code for code, _ in results] == [0] * len(results), results
     assert not [log for _, log in results if 'Traceback' in log or 'terminate' in log], results
+
+
+# ---------------------------------------------------------------- what a user is told
+
+
+def test_an_undeclared_key_set_at_runtime_is_refused_by_its_name(live):
+    node, peer = live
+    res = set_remote(peer, [Parameter('deltoid.tan_alpha', value=0.1)])[0]
+    assert not res.successful
+    assert res.reason.startswith('deltoid.tan_alpha is not a parameter of thickwrap_node')
+    assert 'deltoid.bmax' in res.reason  # the block's own keys, to choose from
+    res = set_remote(peer, [Parameter('colour', value='red')])[0]
+    assert not res.successful and 'colour is not a parameter' in res.reason
+
+
+def test_every_stream_restart_is_logged(ctx):
+    proc = start([NODE, '--ros-args', *THESIS_ARGS, *NO_RRD])
+    peer = Peer(name='restart_peer')
+    peer.connect()
+    for k, sec in enumerate((500, 100, 50)):  # two stamps that go back: two restarts
+        if k:
+            peer.spin_until(lambda: False, 1.5)  # past the log's 1 s throttle
+        peer.send(joint_state(sec, positions=(0.5,)))
+    peer.close()
+    code, log = stop(proc)
+    assert code == 0, log[-2000:]
+    restarts = [line for line in log.splitlines() if 'stream restarted' in line]
+    assert len(restarts) == 2, log[-3000:]
+    assert 'restart 1)' in restarts[0] and 'restart 2)' in restarts[1]
+
+
+def test_the_node_says_what_it_received_and_answered_at_shutdown(ctx):
+    proc = start([NODE, '--ros-args', *THESIS_ARGS, *NO_RRD])
+    peer = Peer(name='summary_peer')
+    sent = peer.connect()
+    for k in range(5):
+        peer.send(joint_state(100 + k, positions=(0.5,)))
+    peer.send(joint_state(200, names=('elbow',)), expect_answer=False)
+    peer.close()
+    code, log = stop(proc)
+    assert code == 0, log[-2000:]
+    received = sent + 5 + 1
+    assert (f'received {received} JointState messages (1 without '
+            f"'shoulder_abduction'); answered: deltoid {received - 1}") in log, log[-2000:]
+
+
+def test_the_source_can_refuse_to_start_without_its_subscriber():
+    r = run_to_exit([SOURCE, '--ros-args', '-p', 'wait_for:=nobody_here',
+                     '-p', 'wait_for_subscriber_s:=1.0', '-p', 'require_subscriber:=true'],
+                    timeout=120)
+    assert r.returncode == 1, r.stderr[-2000:]
+    assert "no node 'nobody_here' subscribed to /joint_states within" in r.stderr
+    assert 'published 0 JointState messages' in r.stderr
+
+
+def test_the_source_on_sim_time_warns_while_no_clock_comes():
+    proc = subprocess.Popen(
+        [SOURCE, '--ros-args', '-p', 'use_sim_time:=true', '-r', '__ns:=/no_clock'],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not any('no /clock' in x for x in lines):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=30)
+    reader.join(timeout=10)
+    text = ''.join(lines)
+    assert 'use_sim_time is true but no /clock has arrived' in text, text[-2000:]

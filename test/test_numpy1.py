@@ -20,9 +20,12 @@ import rclpy
 from sensor_msgs.msg import JointState
 from thickwrap_msgs.msg import MuscleState
 
+from thickwrap_ros.config import thesis_config_path
 from thickwrap_ros.rrd_read import read_rrd
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: The thesis preset (the node's default is config/shoulder.yaml).
+THESIS_ARGS = ['--params-file', thesis_config_path()]
 #: What the numpy-1 venv gets: numpy and scipy as on Ubuntu 24.04's era, and the ROS wheels.
 NUMPY1 = ['numpy==1.26.4', 'scipy==1.16.3', 'pyyaml']
 ROS = ['ros-jazzy-rclpy', 'ros-jazzy-rmw-fastrtps-cpp', 'ros-jazzy-std-msgs',
@@ -60,7 +63,8 @@ def test_node_on_numpy_1_records_through_a_writer_on_numpy_2(numpy1_python, tmp_
 
     rrd = tmp_path / 'numpy1.rrd'
     node = subprocess.Popen(
-        [numpy1_python, '-m', 'thickwrap_ros.node', '--ros-args', '-p', f'rrd_path:={rrd}',
+        [numpy1_python, '-m', 'thickwrap_ros.node', '--ros-args', *THESIS_ARGS,
+         '-p', f'rrd_path:={rrd}',
          '-p', f'rerun_python:={sys.executable}', '-p', 'contour_rate_hz:=5.0'],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )

@@ -20,9 +20,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from thickwrap_ros import analysis, bag
-from thickwrap_ros.config import load_muscles
+from thickwrap_ros.config import load_muscles, thesis_config_path
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+THESIS = thesis_config_path()
 JOINT = 'shoulder_abduction'
 ARM_JOINTS = [JOINT] + [f'arm_joint_{k}' for k in range(40)]  # a 41-joint arm
 NUMERIC = (
@@ -111,7 +112,7 @@ def write_bag(path, storage, n=300, rate=200.0, joint_topic='/joint_states', arm
 
 def channel_rows(exp, cfg=None):
     """Feed the expected samples one by one through a fresh channel."""
-    cfg = cfg or load_muscles()[0]
+    cfg = cfg or load_muscles(thesis_config_path())[0]
     ch = cfg.channel()
     out = []
     for t, q, v, u in zip(exp['t'], exp['position'], exp['velocity'], exp['excitation']):
@@ -135,7 +136,7 @@ def test_bag_through_process_matches_the_channel(tmp_path, storage):
     bag_dir = str(tmp_path / f'session_{storage}')
     exp = write_bag(bag_dir, storage)
     out = tmp_path / 'out'
-    r = run('process', bag_dir, '--out', str(out), '--csv')
+    r = run('process', '--config', THESIS, bag_dir, '--out', str(out), '--csv')
     assert r.returncode == 0, r.stderr[-3000:]
     for name in ('deltoid.parquet', 'deltoid.csv', 'summary.json', 'review.rrd',
                  'deltoid_time_series.png', 'deltoid_moment_arm.png'):
@@ -181,7 +182,7 @@ def test_bag_through_process_matches_the_channel(tmp_path, storage):
 
 def test_contours_are_decimated_to_ten_hertz():
     t, th, vel = trajectory(400, rate=200.0)
-    st, rec, res = analysis.analyse({'time': t, 'position': th, 'velocity': vel})
+    st, rec, res = analysis.analyse({'time': t, 'position': th, 'velocity': vel}, THESIS)
     times = np.array([c[0] for c in res[0].contours])
     assert len(times) >= 19  # 2 s of stamps
     assert np.all(np.diff(times) >= 0.1 - 1e-9)
@@ -197,12 +198,12 @@ def test_csv_input(tmp_path):
         fh.write('time,position,excitation\n')
         for k in range(len(t)):
             fh.write(f'{float(t[k])!r},{float(th[k])!r},{float(u[k])!r}\n')
-    tables = analysis.process(str(p))
+    tables = analysis.process(str(p), config=THESIS)
     exp = {'t': t, 'position': th, 'velocity': vel, 'excitation': u}
     assert_table_matches(tables['deltoid'], channel_rows(exp))
     # the same through arrays, and with the per-sample path
     arrays = analysis.process({'time': t, 'position': th, 'velocity': vel, 'excitation': u},
-                              batch=False)
+                              batch=False, config=THESIS)
     assert_table_matches(arrays['deltoid'], channel_rows(exp))
 
 
@@ -218,10 +219,10 @@ def test_csv_errors_name_the_line(tmp_path, text, where):
     p = tmp_path / 'bad.csv'
     p.write_text(text)
     if where is None:  # columns by name, in any order
-        assert analysis.process(str(p))['deltoid'].num_rows == 2
+        assert analysis.process(str(p), config=THESIS)['deltoid'].num_rows == 2
         return
     with pytest.raises(bag.InputError, match=where):
-        analysis.process(str(p))
+        analysis.process(str(p), config=THESIS)
 
 
 def _truncate(path, fraction):
@@ -232,11 +233,11 @@ def _truncate(path, fraction):
 def test_truncated_mcap_is_read_up_to_the_damage(tmp_path):
     bag_dir = str(tmp_path / 'killed')
     exp = write_bag(bag_dir, 'mcap', n=2000)  # about 800 arm messages per 1 MiB chunk
-    full = analysis.process(bag_dir)['deltoid']
+    full = analysis.process(bag_dir, config=THESIS)['deltoid']
     mcap = next(f for f in os.listdir(bag_dir) if f.endswith('.mcap'))
     _truncate(os.path.join(bag_dir, mcap), 0.7)
     out = tmp_path / 'out'
-    r = run('process', bag_dir, '--out', str(out), '--no-review', '--no-plots')
+    r = run('process', '--config', THESIS, bag_dir, '--out', str(out), '--no-review', '--no-plots')
     assert r.returncode == 0, r.stderr[-3000:]
     assert 'damaged near byte' in r.stderr and 'messages before it' in r.stderr
     part = pq.read_table(out / 'deltoid.parquet')
@@ -254,7 +255,7 @@ def test_truncated_mcap_is_read_up_to_the_damage(tmp_path):
     assert len(exp['t']) == full.num_rows
     # a bag folder without metadata.yaml: its .mcap is read the same way
     os.remove(os.path.join(bag_dir, 'metadata.yaml'))
-    again = analysis.process(bag_dir)['deltoid']
+    again = analysis.process(bag_dir, config=THESIS)['deltoid']
     assert again.num_rows == part.num_rows
 
 
@@ -264,7 +265,7 @@ def test_bag_folder_without_metadata_reads_its_mcap(tmp_path):
     os.remove(os.path.join(bag_dir, 'metadata.yaml'))
     rec = bag.read(bag_dir, JOINT, ['deltoid'])
     assert rec.kind == 'mcap-stream' and rec.damage == '' and len(rec) == 80
-    assert_table_matches(analysis.process(bag_dir)['deltoid'], channel_rows(exp))
+    assert_table_matches(analysis.process(bag_dir, config=THESIS)['deltoid'], channel_rows(exp))
 
 
 def test_damaged_sqlite_is_refused(tmp_path):
@@ -276,7 +277,7 @@ def test_damaged_sqlite_is_refused(tmp_path):
         fh.seek(4096)
         fh.write(b'\xff' * 4096)
     out = tmp_path / 'out'
-    r = run('process', bag_dir, '--out', str(out))
+    r = run('process', '--config', THESIS, bag_dir, '--out', str(out))
     assert r.returncode == 2, r.stderr[-2000:]
     assert 'damaged SQLite 3 bag' in r.stderr and 'refused' in r.stderr
     assert not out.exists() and not [p for p in os.listdir(tmp_path) if 'partial' in p]
@@ -285,7 +286,7 @@ def test_damaged_sqlite_is_refused(tmp_path):
 def test_bag_without_the_joint_names_what_it_found(tmp_path):
     bag_dir = str(tmp_path / 'other_robot')
     write_bag(bag_dir, 'mcap', n=20, arm=['elbow', 'wrist'])
-    r = run('process', bag_dir, '--out', str(tmp_path / 'out'))
+    r = run('process', '--config', THESIS, bag_dir, '--out', str(tmp_path / 'out'))
     assert r.returncode == 2
     assert "names the joint 'shoulder_abduction'" in r.stderr
     assert 'elbow' in r.stderr and 'finger' in r.stderr and '/deltoid/excitation' in r.stderr
@@ -305,18 +306,20 @@ def test_bag_without_joint_states_and_with_several(tmp_path):
         c = w.add_connection('/deltoid/excitation', 'std_msgs/msg/Float64', typestore=ts)
         F64 = ts.types['std_msgs/msg/Float64']
         w.write(c, 10**9, ts.serialize_cdr(F64(0.5), 'std_msgs/msg/Float64'))
-    r = run('process', bare, '--out', str(tmp_path / 'o1'))
+    r = run('process', '--config', THESIS, bare, '--out', str(tmp_path / 'o1'))
     assert r.returncode == 2 and 'no sensor_msgs/msg/JointState topic' in r.stderr
     assert '/deltoid/excitation (std_msgs/msg/Float64)' in r.stderr
     several = str(tmp_path / 'several')
     write_bag(several, 'mcap', n=5, extra_topics=('/gripper/joint_states',))
-    r = run('process', several, '--out', str(tmp_path / 'o2'))
+    r = run('process', '--config', THESIS, several, '--out', str(tmp_path / 'o2'))
     assert r.returncode == 2 and 'several' in r.stderr
     assert '/gripper/joint_states' in r.stderr and '/joint_states' in r.stderr
-    r = run('process', several, '--out', str(tmp_path / 'o3'), '--joint-topic', '/joint_states',
+    r = run('process', '--config', THESIS, several, '--out', str(tmp_path / 'o3'),
+            '--joint-topic', '/joint_states',
             '--no-review', '--no-plots')
     assert r.returncode == 0, r.stderr[-2000:]
-    r = run('process', several, '--out', str(tmp_path / 'o4'), '--joint-topic', '/nope')
+    r = run('process', '--config', THESIS, several, '--out', str(tmp_path / 'o4'),
+            '--joint-topic', '/nope')
     assert r.returncode == 2 and "no topic '/nope'" in r.stderr
 
 
@@ -324,17 +327,19 @@ def test_excitation_topic_option(tmp_path):
     bag_dir = str(tmp_path / 'emg')
     exp = write_bag(bag_dir, 'mcap', n=60)
     # no excitation on the topic named: zero throughout
-    tables = analysis.process(bag_dir, excitation_topics={'deltoid': '/deltoid/excitation'})
+    tables = analysis.process(bag_dir, THESIS,
+                              excitation_topics={'deltoid': '/deltoid/excitation'})
     assert close(tables['deltoid'].column('excitation').to_numpy(), exp['excitation'])
     with pytest.raises(bag.InputError, match='no such topic'):
-        analysis.process(bag_dir, excitation_topics={'deltoid': '/emg'})
-    r = run('process', bag_dir, '--out', str(tmp_path / 'o'), '--excitation-topic', 'biceps:/x')
+        analysis.process(bag_dir, THESIS, excitation_topics={'deltoid': '/emg'})
+    r = run('process', '--config', THESIS, bag_dir, '--out', str(tmp_path / 'o'),
+            '--excitation-topic', 'biceps:/x')
     assert r.returncode == 2 and 'not a configured muscle' in r.stderr
 
 
 def test_nothing_is_half_written_on_failure(tmp_path, monkeypatch):
     t, th, vel = trajectory(30)
-    st, rec, results = analysis.analyse({'time': t, 'position': th})
+    st, rec, results = analysis.analyse({'time': t, 'position': th}, THESIS)
     out = tmp_path / 'out'
 
     def broken(*args, **kwargs):
@@ -354,12 +359,12 @@ def test_nothing_is_half_written_on_failure(tmp_path, monkeypatch):
 
 def test_sweep_plot_draws_thick_against_thin(tmp_path, figure_dir):
     png = os.path.join(figure_dir, 'moment_arms.png')
-    r = run('sweep', '--plot', png, '--start-deg', '-10', '--stop-deg', '100')
+    r = run('sweep', '--config', THESIS, '--plot', png, '--start-deg', '-10', '--stop-deg', '100')
     assert r.returncode == 0, r.stderr[-2000:]
     assert os.path.getsize(png) > 10000
     print(f'figure: {png}')
     # what the figure shows: the thick deltoid's arm exceeds the thin string's everywhere
-    cfg = load_muscles()[0]
+    cfg = load_muscles(thesis_config_path())[0]
     c = analysis.angle_curves(cfg, np.radians(np.linspace(-10, 100, 23)))
     assert np.all(np.isfinite(c['thin_moment_arm']))
     assert np.all(c['moment_arm'] > 1.3 * c['thin_moment_arm'])
@@ -388,7 +393,7 @@ def test_mcap_file_given_directly(tmp_path):
     mcap = next(os.path.join(bag_dir, f) for f in os.listdir(bag_dir) if f.endswith('.mcap'))
     moved = str(tmp_path / 'session.mcap')
     shutil.move(mcap, moved)
-    assert_table_matches(analysis.process(moved)['deltoid'], channel_rows(exp))
+    assert_table_matches(analysis.process(moved, config=THESIS)['deltoid'], channel_rows(exp))
 
 
 def test_joint_state_decoder_agrees_with_rosbags():

@@ -20,9 +20,13 @@ from std_msgs.msg import Float64
 from thickwrap_msgs.msg import MuscleState
 
 from thickwrap_ros import analysis
+from thickwrap_ros.config import thesis_config_path
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LIB = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros')
+#: The thesis preset (the node's default is config/shoulder.yaml).
+THESIS_ARGS = ['--params-file', thesis_config_path()]
+THESIS = thesis_config_path()
 JOINT = 'shoulder_abduction'
 U = 0.35  # the constant excitation
 NUMERIC = (
@@ -92,7 +96,7 @@ def _stop(proc):
 
 def test_node_and_process_agree(ctx, tmp_path):
     node = subprocess.Popen(
-        [os.path.join(LIB, 'thickwrap_node'), '--ros-args', '-p', "rrd_path:=''"],
+        [os.path.join(LIB, 'thickwrap_node'), '--ros-args', *THESIS_ARGS, '-p', "rrd_path:=''"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     peer = rclpy.create_node('offline_identity_peer')
@@ -135,7 +139,7 @@ def test_node_and_process_agree(ctx, tmp_path):
     bag_dir = str(tmp_path / 'same_stream')
     write_bag(bag_dir, items)
     for batch in (None, False):
-        table = analysis.process(bag_dir, batch=batch)['deltoid']
+        table = analysis.process(bag_dir, batch=batch, config=THESIS)['deltoid']
         col = {n: table.column(n).to_numpy(zero_copy_only=False) for n in table.column_names}
         assert len(col['stamp_ns']) == len(live)
         stamps = [s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in live]

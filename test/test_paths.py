@@ -11,14 +11,15 @@ import numpy as np
 import pytest
 
 from thickwrap_ros import validation as v
-from thickwrap_ros.config import load_muscles
+from thickwrap_ros.config import load_muscles, thesis_config_path
 from thickwrap_ros.solver import constraints, fast, kernel, pose as pose_mod, wrap
 from thickwrap_ros.solver.pose import Model, SolveError
 from thickwrap_ros.solver.surface import Ellipse
 from thickwrap_ros.solver.tracker import Tracker
 
+THESIS = thesis_config_path()
 CASES = [
-    (load_muscles()[0].model(), 1.5866, 3.4277, 0.0119, 0.389),
+    (load_muscles(thesis_config_path())[0].model(), 1.5866, 3.4277, 0.0119, 0.389),
     (v.scenario_5_5(), 1.7085, 3.2462, 5.19, 0.0),
     (v.scenario_6_5(), 1.66, 3.38, 6.2, 0.3),
 ]
@@ -36,7 +37,7 @@ def test_fast_inner_integration_matches_reference(model, sa, sb, s_oa, eps):
 
 
 def test_fast_and_reference_trackers_agree():
-    m = load_muscles()[0]
+    m = load_muscles(thesis_config_path())[0]
     thetas = np.radians(np.linspace(0, 85, 18))
     a = [Tracker(m.model('fast')).update(t) for t in thetas]
     b = [Tracker(m.model('reference')).update(t) for t in thetas]
@@ -76,7 +77,7 @@ def test_path_without_numba_works():
     )
     assert json.loads(r.stdout) == [False, 'reference']
     r = subprocess.run(
-        [sys.executable, '-m', 'thickwrap_ros', 'sweep', '--steps', '4'],
+        [sys.executable, '-m', 'thickwrap_ros', 'sweep', '--config', THESIS, '--steps', '4'],
         env=env,
         capture_output=True,
         text=True,
@@ -84,7 +85,7 @@ def test_path_without_numba_works():
     )
     assert r.returncode == 0, r.stderr
     recs = json.loads(r.stdout)['records']
-    ref = Tracker(load_muscles()[0].model('fast')).update(recs[2]['theta'])
+    ref = Tracker(load_muscles(thesis_config_path())[0].model('fast')).update(recs[2]['theta'])
     assert recs[2]['length'] == pytest.approx(ref.pose.length, abs=1e-11)
     assert all(math.isfinite(x['moment_arm']) for x in recs)
 
@@ -92,7 +93,7 @@ def test_path_without_numba_works():
 @pytest.mark.skipif(not kernel.JIT, reason='the compiled Newton needs numba')
 @pytest.mark.parametrize('theta_deg', [-5.0, 10.0, 45.0, 80.0, 95.0])
 def test_compiled_newton_matches_python_newton(theta_deg):
-    model = load_muscles()[0].model('fast')
+    model = load_muscles(thesis_config_path())[0].model('fast')
     assert model.compiled_newton
     theta = math.radians(theta_deg)
     pose = model.solve(theta)
@@ -110,7 +111,7 @@ def test_compiled_newton_matches_python_newton(theta_deg):
 
 @pytest.mark.skipif(not kernel.JIT, reason='the compiled Newton needs numba')
 def test_compiled_newton_fails_like_python_newton():
-    model = load_muscles()[0].model('fast')
+    model = load_muscles(thesis_config_path())[0].model('fast')
     pose = model.solve(0.5)
     bad_arc = pose.z + np.array([0.0, 0.0, 7.0, 0.0])  # sigma_B - sigma_A > 2 pi
     far = pose.z + np.array([0.0, 2.0, -2.0, 0.0])  # a start Newton cannot recover from
@@ -143,7 +144,7 @@ def test_compiled_and_python_newton_both_find_a_singular_jacobian():
     # there x_Q = (a1, 0), e_t = (0, 1) and e_C = e_t, so d_c = (x_Q - O) . e_C = 0 exactly,
     # and the row dg2A/dz = (tan a - a_s d_c, -|x_Q'| sin a + phi' d_c, 0, b_eps - a_eps d_c)
     # of Eq. (6.34) is zero: G_z is singular at the start.
-    base = load_muscles()[0].model('fast')
+    base = load_muscles(thesis_config_path())[0].model('fast')
     a1 = base.surface.a1
     drive = dataclasses.replace(base.drive, o=(2.0 * a1, 0.0))
     model = Model(base.surface, base.profile, drive, integrator='fast')
@@ -163,7 +164,7 @@ def test_compiled_and_python_newton_both_stop_at_the_iteration_cap(max_iter):
     # Newton converges quadratically: from 1e-3 off, max|g| ~ 1e-4 l0 falls to about 1e-8 l0
     # after one step and 1e-16 l0 after two, so a cap of 1 stops it short of NEWTON_TOL;
     # from 3e-2 off (three or four steps needed) a cap of 2 does too.
-    model = load_muscles()[0].model('fast')
+    model = load_muscles(thesis_config_path())[0].model('fast')
     theta = 0.5
     pose = model.solve(theta)
     rng = np.random.default_rng(7)

@@ -16,10 +16,10 @@ from hypothesis import event, given, HealthCheck, settings, strategies as st
 from thickwrap_msgs.msg import MuscleState
 
 from thickwrap_ros import conversion, model_file
-from thickwrap_ros.config import coerce, ConfigError, load_model, NODE_PARAMS
+from thickwrap_ros.config import coerce, ConfigError, load_model, NODE_PARAMS, thesis_config_path
 
 EXAMPLES = int(os.environ.get('THICKWRAP_PROPERTY_EXAMPLES', '2000'))
-BASE = model_file.flat(load_model())  # every model parameter, by its full name
+BASE = model_file.flat(load_model(thesis_config_path()))  # every model parameter, by its full name
 JOINT = 'shoulder_abduction'
 WILD = st.sampled_from([math.nan, math.inf, -math.inf, -1.0, 0.0, 1e9, -1e9, 'x', True, None])
 FLOAT_FIELDS = [n for n, t in MuscleState.get_fields_and_field_types().items() if t == 'double']

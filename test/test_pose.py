@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from thickwrap_ros.config import load_muscles
+from thickwrap_ros.config import load_muscles, thesis_config_path
 from thickwrap_ros.solver import constraints, outer
 from thickwrap_ros.solver.drives import CrankSliderDrive, HumerusDrive
 from thickwrap_ros.solver.pose import Model
@@ -17,7 +17,7 @@ from thickwrap_ros.solver.tracker import Tracker
 @pytest.fixture(scope='module', params=['fast', 'reference'])
 def deltoid(request):
     """Build the default deltoid, once per inner-integration path."""
-    return load_muscles()[0].model(integrator=request.param)
+    return load_muscles(thesis_config_path())[0].model(integrator=request.param)
 
 
 def thin_string_length(a1, a2, o, i):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from thickwrap_ros.characteristic import Curves
-from thickwrap_ros.config import load_muscles
+from thickwrap_ros.config import load_muscles, thesis_config_path
 from thickwrap_ros.rerun_log import FIELDS, RerunLogger, values_of
 from thickwrap_ros.review_demo import abduction_samples, feed
 from thickwrap_ros.rrd_read import read_rrd
@@ -20,7 +20,7 @@ T0 = 1.7e9
 
 @pytest.fixture(scope='module')
 def cfg():
-    return load_muscles()[0]
+    return load_muscles(thesis_config_path())[0]
 
 
 @pytest.fixture(scope='module')

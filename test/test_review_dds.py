@@ -15,10 +15,13 @@ import rclpy
 from sensor_msgs.msg import JointState
 from thickwrap_msgs.msg import MuscleState
 
+from thickwrap_ros.config import thesis_config_path
 from thickwrap_ros.rrd_read import read_rrd
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LIB = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros')
+#: The thesis preset (the node's default is config/shoulder.yaml).
+THESIS_ARGS = ['--params-file', thesis_config_path()]
 NODE = os.path.join(LIB, 'thickwrap_node')
 SOURCE = os.path.join(LIB, 'abduction_source')
 
@@ -87,8 +90,9 @@ def test_source_refuses_a_csv_it_cannot_replay_exactly(tmp_path, text, reason):
 
 
 def run_node_with_source(args, cwd, name='rec_rx', samples=150, node_name='thickwrap_node'):
-    node = subprocess.Popen([NODE, '--ros-args', '-r', f'__node:={node_name}', *args], cwd=cwd,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    node = subprocess.Popen([NODE, '--ros-args', *THESIS_ARGS, '-r', f'__node:={node_name}',
+                             *args], cwd=cwd, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
     src = subprocess.Popen([SOURCE, '--ros-args', '-p', 'rate_hz:=200.0', '-p', 'cycles:=0',
                             '-p', f'wait_for:={node_name}'],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -104,7 +108,7 @@ def run_node_with_source(args, cwd, name='rec_rx', samples=150, node_name='thick
 
 
 def test_two_nodes_on_one_fixed_path_write_two_complete_files(tmp_path):
-    procs = [subprocess.Popen([NODE, '--ros-args', '-r', f'__node:=rec_{k}', '-p',
+    procs = [subprocess.Popen([NODE, '--ros-args', *THESIS_ARGS, '-r', f'__node:=rec_{k}', '-p',
                                'rrd_path:=shared.rrd'], cwd=tmp_path, stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, text=True) for k in range(2)]
     src = subprocess.Popen([SOURCE, '--ros-args', '-p', 'rate_hz:=200.0', '-p', 'cycles:=0',

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from thickwrap_ros import model_file as mf
-from thickwrap_ros.config import load_muscles
+from thickwrap_ros.config import load_muscles, thesis_config_path
 from thickwrap_ros.solver import batch
 from thickwrap_ros.solver.channel import MuscleChannel
 from thickwrap_ros.solver.drives import HumerusDrive
@@ -15,7 +15,7 @@ from thickwrap_ros.solver.pose import Model
 from thickwrap_ros.solver.tracker import line_of_action_moment_arm
 import yaml
 
-BASE = load_muscles()[0].model('fast')
+BASE = load_muscles(thesis_config_path())[0].model('fast')
 SHOULDER = mf.load(os.path.join(os.path.dirname(os.path.dirname(__file__)), 'config',
                                 'shoulder.yaml'))
 
@@ -74,7 +74,7 @@ def test_lengths_follow_k_theta_and_arms_scale_by_k(theta):
 @pytest.mark.skipif(not batch.available(), reason='the batch path needs numba')
 def test_the_compiled_trajectory_path_takes_the_rhythm():
     k = 0.67
-    hill = load_muscles()[0].hill
+    hill = load_muscles(thesis_config_path())[0].hill
     t = 1.0 + np.arange(400) * 1e-3
     th = 0.3 + 0.5 * np.sin(2.0 * t)
     vel = np.gradient(th, t)

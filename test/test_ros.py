@@ -14,16 +14,18 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from thickwrap_msgs.msg import MuscleContour, MuscleState
 
-from thickwrap_ros.config import load_muscles
+from thickwrap_ros.config import load_muscles, thesis_config_path
 from thickwrap_ros.node import ThickWrapNode
 from thickwrap_ros.solver.tracker import Tracker
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: The thesis preset (the node's default is config/shoulder.yaml).
+THESIS_ARGS = ['--params-file', thesis_config_path()]
 
 
 @pytest.fixture()
 def ros():
-    rclpy.init()
+    rclpy.init(args=['--ros-args', *THESIS_ARGS])
     node = ThickWrapNode(
         parameter_overrides=[
             Parameter('rrd_path', value=''),
@@ -74,7 +76,7 @@ def ros():
 
 def test_state_matches_solver(ros):
     out = ros['send'](0.6, sec=12, nanosec=345, velocity=0.5)
-    ref = Tracker(load_muscles()[0].model()).update(0.6, 0.5)
+    ref = Tracker(load_muscles(thesis_config_path())[0].model()).update(0.6, 0.5)
     assert out.status == MuscleState.OK, out.status_message
     assert (out.header.stamp.sec, out.header.stamp.nanosec) == (12, 345)
     assert (out.joint_position, out.joint_velocity) == (0.6, 0.5)  # the inputs it used
@@ -91,7 +93,7 @@ def test_contour_carries_latest_pose(ros):
     got = ros['got']
     assert ros['spin_until'](lambda: any(c.header.stamp.sec == 3 for c in got['contour']))
     c = [c for c in got['contour'] if c.header.stamp.sec == 3][-1]
-    model = load_muscles()[0].model()
+    model = load_muscles(thesis_config_path())[0].model()
     ref = model.contour(model.solve(0.9))
     assert len(c.centerline) == ref.shape[1]
     for k, pts in enumerate((c.centerline, c.outer_boundary, c.inner_boundary)):
@@ -158,14 +160,14 @@ def test_runtime_parameter_changes_are_validated(ros):
     assert res.successful, res.reason
     after = ros['send'](0.5, sec=401)
     assert after.status == MuscleState.OK and after.length != pytest.approx(before, abs=1e-6)
-    ref = Tracker(load_muscles()[0].with_values(bmax=0.02).model()).update(0.5)
+    ref = Tracker(load_muscles(thesis_config_path())[0].with_values(bmax=0.02).model()).update(0.5)
     assert after.length == pytest.approx(ref.pose.length, rel=1e-12)
 
 
 def test_invalid_parameter_refused_at_start():
     exe = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros', 'thickwrap_node')
     r = subprocess.run(
-        [exe, '--ros-args', '-p', 'deltoid.nu:=0.7', '-p', "rrd_path:=''"],
+        [exe, '--ros-args', *THESIS_ARGS, '-p', 'deltoid.nu:=0.7', '-p', "rrd_path:=''"],
         capture_output=True,
         text=True,
         timeout=60,
@@ -173,7 +175,8 @@ def test_invalid_parameter_refused_at_start():
     assert r.returncode != 0
     assert 'deltoid.nu' in r.stderr
     r = subprocess.run(
-        [exe, '--ros-args', '-p', 'deltoid.origin:=[0.0, 0.0]', '-p', "rrd_path:=''"],
+        [exe, '--ros-args', *THESIS_ARGS, '-p', 'deltoid.origin:=[0.0, 0.0]',
+         '-p', "rrd_path:=''"],
         capture_output=True,
         text=True,
         timeout=60,
@@ -264,7 +267,7 @@ def test_every_bad_input_gets_a_status_and_no_nan(ros):
     assert len(got['state']) > n
     out = send(0.7, sec=300)
     assert out.status == MuscleState.OK and out.length > 0.15  # recovery
-    ref = Tracker(load_muscles()[0].model()).update(0.7)
+    ref = Tracker(load_muscles(thesis_config_path())[0].model()).update(0.7)
     assert out.length == pytest.approx(ref.pose.length, rel=1e-12)
     numeric = (
         'length',
@@ -293,7 +296,8 @@ def test_sigterm_leaves_a_complete_recording(tmp_path):
     exe = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros')
     rrd = tmp_path / 'run.rrd'
     node = subprocess.Popen(
-        [os.path.join(exe, 'thickwrap_node'), '--ros-args', '-p', f'rrd_path:={rrd}'],
+        [os.path.join(exe, 'thickwrap_node'), '--ros-args', *THESIS_ARGS,
+         '-p', f'rrd_path:={rrd}'],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -336,7 +340,8 @@ def test_unwritable_recording_path_warns_and_runs(tmp_path, where):
     bad = tmp_path / 'a_file' / 'x.rrd' if where == 'under_a_file' else '/dev/full'
     log = tmp_path / 'node.log'
     with open(log, 'w') as fh:
-        node = subprocess.Popen([exe, '--ros-args', '-p', f'rrd_path:={bad}'], stdout=fh,
+        node = subprocess.Popen([exe, '--ros-args', *THESIS_ARGS, '-p', f'rrd_path:={bad}'],
+                                stdout=fh,
                                 stderr=subprocess.STDOUT)
         end = time.monotonic() + 60.0  # wait for "ready", however loaded the machine is
         while node.poll() is None and 'ready:' not in log.read_text() and \

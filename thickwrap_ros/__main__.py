@@ -276,6 +276,10 @@ def main(argv=None) -> int:
     bp.add_argument(
         '--writer-only', action='store_true', help='run only the Rerun writer benchmark'
     )
+    bp.add_argument(
+        '--startup-only', action='store_true',
+        help="run only the node's start-up figures (cold cache, after compile, warm)",
+    )
     bp.set_defaults(func=lambda a: __import__('thickwrap_ros.bench', fromlist=['main']).main(a))
     pp = sub.add_parser('params', help='the parameter tables of the node and the source')
     pp.set_defaults(func=cmd_params)

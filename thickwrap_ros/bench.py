@@ -16,7 +16,9 @@ Measured side by side in one run on this machine:
 6. ``process`` on a generated 1 kHz MCAP bag (10 minutes; 5 s with ``--smoke``), end to
    end (reading, tables, summary, review.rrd, figures), with the compiled trajectory path
    and with every sample fed one by one through the channel, side by side;
-7. the Rerun writer process alone (``--writer-seconds``, default 600; ``--writer-only`` runs
+7. the node's start-up, launch to subscribed: on an empty numba cache, after ``compile``
+   and warm (``--startup-only`` runs just this);
+8. the Rerun writer process alone (``--writer-seconds``, default 600; ``--writer-only`` runs
    just this): this process feeds a ``RerunLogger`` the samples and contours of a solved
    1 kHz abduction (``review_demo``), paced in real time, and samples the writer's RSS every
    second; the figures are its growth over the second half of the run and the fitted slope.
@@ -36,12 +38,16 @@ import time
 
 import numpy as np
 
-from .config import load_muscles
+from .config import default_config_path, load_muscles, THESIS_CONFIG
 from .sample_reader import SampleReader
 from .solver import beads, wrap
 from .solver.thickness import cone
 from .solver.tracker import Tracker
 from .validation import TABLE_3_1_ALPHA, TABLE_3_1_B0, TABLE_3_1_SURFACE
+
+
+#: The preset the per-sample figures are measured on (one muscle, ``deltoid``), as before.
+THESIS = default_config_path(THESIS_CONFIG)
 
 
 def node_executable() -> str:
@@ -61,7 +67,7 @@ def abduction(rate_hz: float, seconds: float, freq: float = 0.5, top_deg: float 
 
 
 def bench_tracker(integrator: str, seconds: float) -> dict:
-    model = load_muscles()[0].model(integrator)
+    model = load_muscles(THESIS)[0].model(integrator)
     th, vel = abduction(1000.0, seconds)
     tr = Tracker(model)
     tr.update(float(th[0]), float(vel[0]))  # first pose is a cold solve: not timed
@@ -83,7 +89,7 @@ def bench_tracker(integrator: str, seconds: float) -> dict:
 
 
 def bench_cold(poses: int) -> dict:
-    model = load_muscles()[0].model('reference')
+    model = load_muscles(THESIS)[0].model('reference')
     times, worst = [], 0.0
     for th in np.radians(np.linspace(2, 78, poses)):
         t0 = time.perf_counter()
@@ -370,6 +376,8 @@ def bench_node(
         cmd = [
             node_executable(),
             '--ros-args',
+            '--params-file',
+            THESIS,
             '-p',
             f'rrd_path:={rrd}' if rerun else "rrd_path:=''",
         ]
@@ -643,7 +651,7 @@ def bench_writer(seconds: float, rate_hz: float = 1000.0, file_batch_s: float = 
     from .rerun_log import RerunLogger
     from .review_demo import abduction_samples
 
-    cfg = load_muscles()[0]
+    cfg = load_muscles(THESIS)[0]
     mv = abduction_samples(cfg, rate_hz=rate_hz, cycles=1.0, top_deg=(80.0,))
     with tempfile.TemporaryDirectory() as tmp:
         log = RerunLogger(os.path.join(tmp, 'writer.rrd'), [cfg], file_batch_s=file_batch_s)
@@ -759,7 +767,7 @@ def bench_process(seconds: float) -> dict:
     try:
         path = os.path.join(tmp, 'abduction')
         n = write_abduction_bag(path, seconds)
-        st = analysis.settings()
+        st = analysis.settings(THESIS)
         analysis.analyse({'time': [0.0, 0.001], 'position': [0.1, 0.1]}, st)  # compile, warm
         out = {'seconds_of_recording': seconds, 'samples': n}
         for name, batch in (('channel', False), ('compiled', None)):
@@ -787,6 +795,83 @@ def bench_process(seconds: float) -> dict:
         return out
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _ready_s(env: dict, peer, timeout: float = 900.0) -> float:
+    """
+    Start thickwrap_node (default preset, recording on) and time launch -> subscribed.
+
+    The end is the node's ``joint_states`` subscription seen by ``peer`` through the ROS
+    graph, which the node creates only after it has compiled and checked its muscles.
+    """
+    tmp = tempfile.mkdtemp(prefix='thickwrap_bench_start_')
+    cmd = [node_executable(), '--ros-args', '-p', f'rrd_path:={os.path.join(tmp, "s.rrd")}']
+    t0 = time.monotonic()
+    node = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        while time.monotonic() - t0 < timeout:
+            infos = peer.get_subscriptions_info_by_topic('/joint_states')
+            if any(i.node_name == 'thickwrap_node' for i in infos):
+                return time.monotonic() - t0
+            if node.poll() is not None:
+                raise RuntimeError(f'thickwrap_node exited with {node.returncode}: '
+                                   f'{node.stderr.read()[-2000:]}')
+            time.sleep(0.02)
+        raise RuntimeError(f'thickwrap_node did not subscribe within {timeout} s')
+    finally:
+        node.send_signal(signal.SIGINT)
+        try:
+            node.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            node.kill()
+
+
+def bench_startup(smoke: bool = False, warm_runs: int = 3) -> dict:
+    """
+    Time thickwrap_node from launch to a subscription a peer sees, three ways.
+
+    - ``cold_ready_s``: an empty numba cache (a fresh ``NUMBA_CACHE_DIR``): the node
+      compiles its kernels first;
+    - ``installed_ready_s``: the first start after ``python -m thickwrap_ros compile`` (what
+      ``scripts/setup.sh`` runs) filled a fresh cache for the installed tree;
+    - ``warm_ready_s``: the median of the next ``warm_runs`` starts on that cache.
+
+    ``smoke`` measures the warm start only (on the cache of the installed tree as it is).
+    """
+    import rclpy
+
+    from ament_index_python.packages import get_package_prefix
+
+    out = {'cold_ready_s': math.nan, 'installed_ready_s': math.nan, 'compile_s': math.nan}
+    caches = [tempfile.mkdtemp(prefix='thickwrap_bench_numba_') for _ in range(2)]
+    rclpy.init()
+    peer = rclpy.create_node('bench_startup_peer')
+    try:
+        env = dict(os.environ)
+        if not smoke:
+            out['cold_ready_s'] = _ready_s(dict(env, NUMBA_CACHE_DIR=caches[0]), peer)
+            env['NUMBA_CACHE_DIR'] = caches[1]
+            t0 = time.monotonic()
+            # the installed tree, as setup.sh compiles it: a working directory without the
+            # sources, so that Python imports the package from the install space
+            subprocess.run([sys.executable, '-m', 'thickwrap_ros', 'compile'], env=env,
+                           cwd=get_package_prefix('thickwrap_ros'), check=True,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            out['compile_s'] = time.monotonic() - t0
+            out['installed_ready_s'] = _ready_s(env, peer)
+        warm = [_ready_s(env, peer) for _ in range(1 if smoke else warm_runs)]
+        out['warm_ready_s'] = float(statistics.median(warm))
+        out['warm_runs_s'] = warm
+        out['installed_over_warm'] = out['installed_ready_s'] / out['warm_ready_s']
+        return out
+    finally:
+        peer.destroy_node()
+        rclpy.try_shutdown()
+        import shutil
+
+        for c in caches:
+            shutil.rmtree(c, ignore_errors=True)
 
 
 def bench_source_rate(seconds: float, rate: float = 1000.0) -> dict:
@@ -862,6 +947,7 @@ def run(smoke: bool, node_seconds: float, pair_seconds: float = 15.0,
         out['dds_baseline'] = bench_node(node_seconds, pipeline='direct')
     out['process'] = bench_process(5.0 if smoke else 600.0)
     out['source'] = bench_source_rate(2.0 if smoke else 30.0)
+    out['startup'] = bench_startup(smoke)
     return out
 
 
@@ -945,11 +1031,22 @@ def print_table(r: dict) -> None:
             f'{100 * x["cpu_fraction"]:3.0f} %'
         )
     print_process(r['process'])
+    print_startup(r['startup'])
     src = r['source']
     print(
         f'abduction_source at {src["requested_hz"]:.0f} Hz: stamps {src["stamp_rate_hz"]:.2f} Hz '
         f'({100 * src["rate_error"]:+.2f} %), arrivals {src["arrival_rate_hz"]:.2f} Hz, '
         f'{src["samples"]} samples'
+    )
+
+
+def print_startup(st: dict) -> None:
+    print(
+        'thickwrap_node, launch -> subscribed (config/shoulder.yaml, Rerun on): cold cache '
+        f'{st["cold_ready_s"]:.1f} s; after compile ({st["compile_s"]:.1f} s) '
+        f'{st["installed_ready_s"]:.1f} s; warm {st["warm_ready_s"]:.1f} s (median of '
+        f'{len(st["warm_runs_s"])}); first start after compile / warm '
+        f'{st["installed_over_warm"]:.2f}'
     )
 
 
@@ -1008,6 +1105,14 @@ def print_memory(m: dict) -> None:
 
 def main(args) -> int:
     writer_s = 3.0 if args.smoke else float(getattr(args, 'writer_seconds', 600.0))
+    if getattr(args, 'startup_only', False):
+        st = bench_startup(args.smoke)
+        if args.json:
+            json.dump({'startup': st}, sys.stdout, indent=1, default=float)
+            sys.stdout.write('\n')
+        else:
+            print_startup(st)
+        return 0
     if getattr(args, 'writer_only', False):
         w = bench_writer(writer_s)
         if args.json:
@@ -1064,6 +1169,10 @@ def main(args) -> int:
                 'rss_slope_second_half_mib_per_5min', float('nan')
             ),
             'source.rate_error': r['source']['rate_error'],
+            'startup': {
+                k: r['startup'][k]
+                for k in ('cold_ready_s', 'installed_ready_s', 'warm_ready_s', 'compile_s')
+            },
             'process': {
                 k: r['process'][k]
                 for k in ('samples_per_s', 'channel_samples_per_s', 'speedup', 'one_hour_1khz_s')

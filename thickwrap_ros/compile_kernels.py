@@ -12,7 +12,7 @@ The work is the node's, ``sweep``'s and ``process``'s own: every shipped preset 
 checked as the node checks it (the trial solves), each muscle's channel answers a short
 abduction cycle through the compiled per-sample call and the compiled trajectory loop
 (lift-off and touchdown included), and the characteristic curves are swept. Afterwards
-every kernel of ``solver.jit.KERNELS`` must have been compiled; one that was not is an error
+every kernel of ``solver.jit.KERNELS`` must be in the cache; one that is not is an error
 (a kernel the warm-up misses would be compiled on a user's first sample).
 
 When numba's cache already holds every kernel for the current sources, nothing is done.
@@ -56,7 +56,7 @@ def estimate_s() -> float:
 
 
 def _cycle(cfg, n: int = 200):
-    """A 0 -> max -> 0 abduction over the muscle's range: (t, theta, theta_dot, u)."""
+    """Return a 0 -> max -> 0 abduction over the muscle's range: (t, theta, theta_dot, u)."""
     lo, hi = cfg.joint.min_angle, cfg.joint.max_angle
     t = np.arange(n) * 0.01
     w = 2.0 * math.pi / (n * 0.01)
@@ -113,14 +113,11 @@ def compile_all(config_dir: str | None = None, out=sys.stderr) -> int:
         config_dir = os.path.dirname(default_config_path())
     t0 = time.perf_counter()
     warm_up(config_dir)
-    missed = jit.uncompiled()
+    missed = jit.uncached()
     if missed:
-        print(f'solver kernels: the warm-up did not compile {", ".join(missed)}', file=out)
-        return 1
-    unsaved = jit.uncached()
-    if unsaved:
-        print(f'solver kernels: numba did not write {", ".join(unsaved)} to its cache '
-              '(a read-only folder? NUMBA_CACHE_DIR names a writable one)', file=out)
+        print(f'solver kernels: not in the cache after the warm-up: {", ".join(missed)} (not '
+              'reached by it, or a read-only cache folder: NUMBA_CACHE_DIR names a writable '
+              'one)', file=out)
         return 1
     print(f'solver kernels: compiled {len(todo)} of {len(jit.KERNELS)} in '
           f'{time.perf_counter() - t0:.1f} s ({where})', file=out)

@@ -155,6 +155,11 @@ def default_config_path(name: str = DEFAULT_CONFIG) -> str:
         return src
 
 
+def thesis_config_path() -> str:
+    """Return the thesis preset, ``config/deltoid.yaml`` (``validate``, the thesis figures)."""
+    return default_config_path(THESIS_CONFIG)
+
+
 def load_parameters(path: str | None = None, node_name: str = NODE_NAME) -> dict:
     """
     Return the ``ros__parameters`` of a params file for a node, as a nested mapping.
@@ -180,6 +185,14 @@ def load_parameters(path: str | None = None, node_name: str = NODE_NAME) -> dict
             f'(keys: {", ".join(map(str, data))})'
         )
     return out
+
+
+def excitation_topics(path: str) -> list[str]:
+    """Return ``<muscle>/excitation`` for every muscle a params file lists, in its order."""
+    names = load_parameters(path).get('muscles') or []
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise ConfigError(f'{path}: muscles must be a list of names, got {names!r}')
+    return [f'{n}/excitation' for n in names]
 
 
 def load_model(path: str | None = None, solve: bool = True) -> ModelFile:

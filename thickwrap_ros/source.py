@@ -6,11 +6,12 @@ Publishes ``joint_states`` (joint ``joint_name``) for a smooth abduction cycle
     theta(t) = min_angle + (max_angle - min_angle) (1 - cos(2 pi f t)) / 2
 
 with its analytic velocity, at ``rate_hz``, and an excitation that follows the same cycle
-on each of ``excitation_topics`` (default: the muscles of ``config/shoulder.yaml``). With ``csv_path`` set it replays
-a CSV by its time column instead (format: ``thickwrap_ros.replay``; rows stamped at their
-scheduled times, ``cycles`` loops, going on forward in time). With ``bag`` set
-it replays the JointState topic ``topic`` (default: the only one) of a rosbag2 recording
-(MCAP or SQLite 3, read with ``rosbags``; no ``ros2 bag`` needed) by its recorded timing:
+on each of ``excitation_topics`` (default: the muscles of ``config/shoulder.yaml``). With
+``csv_path`` set it replays a CSV by its time column instead (format:
+``thickwrap_ros.replay``; rows stamped at their scheduled times, ``cycles`` loops, going on
+forward in time). With ``bag`` set it replays the JointState topic ``topic`` (default: the
+only one) of a rosbag2 recording (MCAP or SQLite 3, read with ``rosbags``; no ``ros2 bag``
+needed) by its recorded timing:
 each message is published when its log time, counted from the first, has passed, with its
 recorded header stamp; with ``loop`` the recording starts again and its stamps go on
 forward by one recording length (plus one sample interval) per pass, so a subscriber never

@@ -55,8 +55,3 @@ def is_cached(kernel) -> bool:
 def uncached() -> list[str]:
     """Return the names of the loaded kernels that numba would compile on their first call."""
     return [name(k) for k in KERNELS if not is_cached(k)]
-
-
-def uncompiled() -> list[str]:
-    """Return the names of the loaded kernels that have not been compiled in this process."""
-    return [name(k) for k in KERNELS if not k.signatures]
