@@ -95,3 +95,24 @@ def test_setup_compiled_for_the_installed_tree():
     assert r.returncode == 0, r.stderr
     installed = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib')
     assert 'up to date' in r.stderr and installed in r.stderr, r.stderr
+
+
+def test_a_change_to_any_solver_module_recompiles_every_kernel(tmp_path):
+    # numba checks a kernel against its own file only, but a kernel bakes in the kernels
+    # and constants of other modules: each cache entry carries the whole package's digest
+    import shutil
+
+    from thickwrap_ros.compile_kernels import load_kernels
+
+    load_kernels()
+    assert len(jit.KERNELS) >= 20
+    folder = tmp_path / 'solver'
+    shutil.copytree(os.path.dirname(jit.__file__), folder,
+                    ignore=shutil.ignore_patterns('__pycache__'))
+    before = jit.sources_stamp(str(folder))
+    assert before == jit.SOURCES_STAMP
+    with open(folder / 'outer.py', 'a', encoding='utf-8') as fh:  # a module without kernels
+        fh.write('# changed\n')
+    assert jit.sources_stamp(str(folder)) != before
+    for kernel in jit.KERNELS:
+        assert kernel._cache._cache_file._source_stamp[1] == jit.SOURCES_STAMP, jit.name(kernel)

@@ -123,7 +123,8 @@ SOURCE_PARAMS: dict[str, Spec] = {
     ),
     'require_subscriber': Spec(
         'bool', 'exit 1 instead of starting when that subscriber has not come within '
-        'wait_for_subscriber_s', False,
+        'wait_for_subscriber_s; the start then also waits until that node reports in '
+        '/diagnostics that it sees this publisher, so that no sample is lost', False,
     ),
 }
 

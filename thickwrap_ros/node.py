@@ -480,6 +480,7 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
     def _on_diagnostics(self) -> None:
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
+        publishers = self.reader.subscription.get_publisher_count()  # matched, as DDS sees it
         for mu in self.muscles.values():
             st = DiagnosticStatus()
             st.name = f'{self.fqn}: {mu.cfg.name}'
@@ -498,6 +499,7 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
                     ('warm_solves', tr.warm_solves),
                     ('cold_solves', tr.cold_solves),
                     ('warm_failures', tr.warm_failures),
+                    ('joint_state_publishers', publishers),
                 )
             ]
             arr.status.append(st)

@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 import sys
 
+from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -130,6 +131,9 @@ class AbductionSource(parameters.NamesUnknownParameters, Node):
             step = span / (len(self.replay) - 1) if len(self.replay) > 1 else 1e7
             self.loop_ns = int(span + step)  # one recording plus one sample interval
         self.js_pub = self.create_publisher(JointState, 'joint_states', 100)
+        self.confirmed = False  # the awaited node has said that it sees this publisher
+        if self.require_subscriber:
+            self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.excitation_pubs = [
             self.create_publisher(Float64, topic, 10) for topic in p['excitation_topics'] if topic
         ]
@@ -173,12 +177,30 @@ class AbductionSource(parameters.NamesUnknownParameters, Node):
         vel = amp * w * math.sin(w * t) / 2.0
         return th, vel, (1.0 - math.cos(w * t)) / 2.0
 
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        """Note when the awaited node reports every publisher of the topic matched."""
+        for st in msg.status:
+            if st.hardware_id.rsplit('/', 1)[-1] != self.wait_for:
+                continue
+            values = {kv.key: kv.value for kv in st.values}
+            seen = int(values.get('joint_state_publishers', '-1'))
+            if seen >= self.count_publishers(self.js_pub.topic_name):
+                self.confirmed = True
+
     def _awaited_subscriber(self) -> bool:
-        """Tell whether a node named ``wait_for`` subscribes to the JointState topic."""
+        """
+        Tell whether a node named ``wait_for`` subscribes to the JointState topic.
+
+        Matching is two-sided. With ``require_subscriber`` the awaited node must also have
+        matched this publisher on its side (thickwrap_node says so in /diagnostics), so that
+        not even the first sample is lost; otherwise a short settle time stands in for it.
+        """
         if self.js_pub.get_subscription_count() == 0:  # not matched on the data path yet
             return False
         infos = self.get_subscriptions_info_by_topic(self.js_pub.topic_name)
-        return any(i.node_name == self.wait_for for i in infos)
+        if not any(i.node_name == self.wait_for for i in infos):
+            return False
+        return self.confirmed or not self.require_subscriber
 
     def _tick(self) -> None:
         now = self.get_clock().now()

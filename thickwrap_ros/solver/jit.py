@@ -9,11 +9,31 @@ integration, ``wrap.integrate``).
 Every compiled function is listed in ``KERNELS``, so that :func:`uncached` can tell, before
 any of them runs, which ones numba would have to compile (no cache file, or one written for
 other sources, another numba or another machine).
+
+numba checks a cached function against its own source file only, while a compiled function
+also bakes in the compiled functions and the constants it takes from other modules. Every
+kernel's cache entry is therefore stamped with the contents of all the modules of this
+package (``SOURCES_STAMP``): a change to any of them recompiles every kernel.
 """
 
 from __future__ import annotations
 
+import glob
+import hashlib
 import os
+
+
+def sources_stamp(folder: str = os.path.dirname(__file__)) -> str:
+    """Return a digest of the contents of every module in ``folder`` (the solver package)."""
+    digest = hashlib.sha256()
+    for path in sorted(glob.glob(os.path.join(folder, '*.py'))):
+        with open(path, 'rb') as fh:
+            digest.update(os.path.basename(path).encode() + b'\0' + fh.read() + b'\0')
+    return digest.hexdigest()
+
+
+#: Digest of the solver package's sources, part of every kernel's cache stamp.
+SOURCES_STAMP = sources_stamp()
 
 #: Every function compiled with ``@jit`` in this process (numba dispatchers), in import order.
 KERNELS: list = []
@@ -28,6 +48,11 @@ try:  # numba is optional: the reference path needs only numpy and scipy
     def jit(fn):
         """Compile fn in nopython mode, cached on disk, without fast-math."""
         dispatcher = numba.njit(cache=True, fastmath=False)(fn)
+        try:  # numba's private cache API: the stamp its index is checked against
+            entry = dispatcher._cache._cache_file
+            entry._source_stamp = (entry._source_stamp, SOURCES_STAMP)
+        except AttributeError:  # another numba: only its own file's stamp is checked
+            pass
         KERNELS.append(dispatcher)
         return dispatcher
 
