@@ -11,6 +11,15 @@ if [ ! .venv/.opensim-installed -nt requirements-opensim.txt ] \
   python -m pip install -q -c constraints.txt -r requirements-opensim.txt
   touch .venv/.opensim-installed
 fi
+# chromium, for the screenshot tool's test (test/test_screenshot.py), from the system's
+# package manager when it is missing
+if ! command -v chromium >/dev/null 2>&1; then
+  echo "[test] installing chromium (apt-get)"
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO=sudo
+  $SUDO apt-get update -q
+  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium
+fi
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-71}
 set +e
 python -m pytest -q test "$@"
