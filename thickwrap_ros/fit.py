@@ -9,7 +9,8 @@ the file's order).
 - The target is a CSV with columns ``angle_deg,moment_arm_m`` and optionally ``length_m``
   (``config/targets/``). The moment arm fitted is r = -dl/dtheta, the velocity-level arm of
   the node (``Pose.dlength_dp``): that is what OpenSim's ``computeMomentArm`` and cadaver
-  tendon-excursion studies report.
+  tendon-excursion studies report. Both are in metres: a row with a moment arm over
+  0.2 m or a length over 2 m in magnitude is refused (a table in millimetres).
 - ``--free`` takes keys of the model-file schema (``model_file.KEYS``); a point key
   (``origin``, ``joint.centre``) frees both coordinates. A bare muscle key is freed for
   every fitted muscle, ``NAME.key`` for that one. ``joint.centre``, ``joint.rhythm``
@@ -19,7 +20,9 @@ the file's order).
   Each muscle's residuals are (r - r_target)/1 mm and (l - l_target)/2 mm, the goals of
   the shoulder preset, stacked over the muscles, so 1 mm of arm and 2 mm of length weigh
   the same in every muscle. The Jacobian is one-sided differences taken toward the side
-  where the model solves.
+  where the model solves. When it stops on its cap of evaluations (``--max-nfev``,
+  least_squares' status 0) rather than on a tolerance, the command still writes the model
+  where it stopped, says that the fit did not converge and exits 3 (``EXIT_NOT_CONVERGED``).
 - One residual evaluation is one sweep per muscle: a ``Tracker`` warm-started from angle
   to angle over the sorted grid, as the node runs. A geometry the model cannot represent
   (an end inside the surface, a failed solve) gives a large constant residual, which the
@@ -78,6 +81,12 @@ ARM_SCALE = 1e-3
 LENGTH_SCALE = 2e-3
 #: Residual of a geometry the model cannot represent, per entry.
 PENALTY = 1e3
+#: Largest moment arm and length of a target row, in magnitude [m]; larger ones are refused.
+MAX_TARGET_ARM = 0.2
+MAX_TARGET_LENGTH = 2.0
+#: Exit code of ``fit`` when least_squares stopped on its evaluation cap (status 0): the
+#: model is written where it stopped, and the fit has not converged.
+EXIT_NOT_CONVERGED = 3
 #: Finite-difference step of the Jacobian, as a fraction of each parameter's bound range.
 DIFF_STEP = 1e-6
 #: The tracker warm-starts over steps up to this size (the tables are 10 degrees apart).
@@ -299,24 +308,39 @@ class Target(NamedTuple):
 
 
 def read_target(path: str) -> Target:
-    """Read a target CSV: angle_deg, moment_arm_m and optionally length_m."""
+    """
+    Read a target CSV: angle_deg, moment_arm_m and optionally length_m.
+
+    The arm and the length are in metres: a row with a moment arm over ``MAX_TARGET_ARM``
+    or a length over ``MAX_TARGET_LENGTH`` in magnitude is refused, naming the row (a
+    table in millimetres would otherwise be fitted, to every bound).
+    """
     with open(path, encoding='utf-8', newline='') as fh:
-        rows = list(csv.DictReader(fh))
-    if not rows or 'angle_deg' not in rows[0] or 'moment_arm_m' not in rows[0]:
+        reader = csv.DictReader(fh)
+        rows = [(reader.line_num, r) for r in reader]
+    if not rows or 'angle_deg' not in rows[0][1] or 'moment_arm_m' not in rows[0][1]:
         raise mf.ModelFileError(f'{path}: needs the columns angle_deg,moment_arm_m[,length_m]')
-    has_length = 'length_m' in rows[0]
+    has_length = 'length_m' in rows[0][1]
     try:
         data = np.array(
             [
                 [float(r['angle_deg']), float(r['moment_arm_m'])]
                 + ([float(r['length_m'])] if has_length else [])
-                for r in rows
+                for _, r in rows
             ]
         )
     except (TypeError, ValueError) as exc:
         raise mf.ModelFileError(f'{path}: not a number: {exc}') from None
     if not np.all(np.isfinite(data)):
         raise mf.ModelFileError(f'{path}: values must be finite')
+    for k, (line, _) in enumerate(rows):
+        for col, limit, what in ((1, MAX_TARGET_ARM, 'moment_arm_m'),
+                                 (2, MAX_TARGET_LENGTH, 'length_m')):
+            if col < data.shape[1] and abs(data[k, col]) > limit:
+                raise mf.ModelFileError(
+                    f'{path}: row {k + 1} (line {line}): {what} = {data[k, col]:g} is over '
+                    f'{limit:g} m and looks like millimetres: the targets are in metres'
+                )
     order = np.argsort(data[:, 0])
     data = data[order]
     if np.any(np.diff(data[:, 0]) <= 0):
@@ -568,6 +592,12 @@ class FitResult(NamedTuple):
     sweeps: tuple  # Sweep per fitted muscle at its target angles
     evaluations: int
     message: str
+    status: int = 1  # least_squares' status: 0 stopped on the evaluation cap, > 0 converged
+
+    @property
+    def converged(self) -> bool:
+        """Return whether least_squares met a tolerance (not stopped on its cap)."""
+        return self.status > 0
 
     @property
     def spec(self) -> mf.MuscleSpec:
@@ -671,6 +701,7 @@ def fit_model(
         tuple(sweep(fitted.muscle(n), targets[n].angle, integrator=integrator) for n in names),
         int(res.nfev),
         str(res.message),
+        int(res.status),
     )
 
 
@@ -831,10 +862,13 @@ def main(args) -> int:
     pngs = {n: _plot_path(args.plot, args.out, n, several) for n in targets}
     result = fit_model(base, targets, free, max_nfev=args.max_nfev, overrides=overrides)
     text = report(result, targets)
+    stopped = '' if result.converged else (
+        f'NOT CONVERGED: stopped on the cap of {result.evaluations} residual evaluations\n'
+    )
     header = (
         f'{os.path.basename(args.config)} with {", ".join(targets)} fitted to '
         f'{", ".join(os.path.basename(paths[n]) for n in targets)} by python -m thickwrap_ros '
-        'fit\n' + '\n'.join(text.splitlines()[1:])
+        'fit\n' + stopped + '\n'.join(text.splitlines()[1:])
     )
     with open(args.out, 'w', encoding='utf-8') as fh:
         fh.write(mf.dump(result.model, header))
@@ -853,6 +887,17 @@ def main(args) -> int:
         print(f'figure: {png}', file=sys.stderr)
     if not made:
         print('figure: matplotlib not installed, no PNG', file=sys.stderr)
+    if not result.converged:
+        cap = (f'--max-nfev {args.max_nfev}' if args.max_nfev is not None
+               else f'the default cap, 100 per free parameter ({100 * len(result.x)})')
+        print(
+            f'fit did not converge: least_squares stopped after {result.evaluations} residual '
+            f'evaluations, on {cap}. {args.out} holds the values where it stopped; go on '
+            f'from them with --config {args.out} (the same --muscle, --target and --free), '
+            f'or raise --max-nfev (exit code {EXIT_NOT_CONVERGED})',
+            file=sys.stderr,
+        )
+        return EXIT_NOT_CONVERGED
     return 0
 
 
@@ -888,7 +933,11 @@ def add_parser(sub) -> None:
         help='PNG path (default: --out with .png, or _MUSCLE.png per muscle); '
         '{muscle} is replaced by the muscle name',
     )
-    p.add_argument('--max-nfev', type=int, default=None, help='cap on residual evaluations')
+    p.add_argument(
+        '--max-nfev', type=int, default=None,
+        help='cap on residual evaluations (default: 100 per free parameter); a fit that '
+        f'stops on it writes the model where it stopped and exits {EXIT_NOT_CONVERGED}',
+    )
     p.add_argument(
         '--bound',
         action='append',
