@@ -19,9 +19,7 @@ from __future__ import annotations
 import math
 import os
 
-import yaml
-
-from .model_file import check_solvable, from_parameters, KEYS, ModelFile, MuscleSpec
+from .model_file import check_solvable, from_parameters, KEYS, ModelFile, MuscleSpec, read_yaml
 from .spec import coerce, ConfigError, Spec  # noqa: F401 - the table's users import them here
 
 NODE_NAME = 'thickwrap_node'
@@ -137,8 +135,7 @@ def load_parameters(path: str | None = None, node_name: str = NODE_NAME) -> dict
     without a leading slash) are laid over them.
     """
     path = path or default_config_path()
-    with open(path, encoding='utf-8') as fh:
-        data = yaml.safe_load(fh) or {}
+    data = read_yaml(path) or {}
     if not isinstance(data, dict):
         raise ConfigError(f'{path}: expected a mapping of node names to ros__parameters')
     out: dict = {}
@@ -171,7 +168,8 @@ def load_model(path: str | None = None, solve: bool = True) -> ModelFile:
             for m in mf.muscles:
                 check_solvable(m)
     except ConfigError as exc:
-        raise ConfigError(f'{path}: {exc}') from None
+        msg = str(exc)
+        raise ConfigError(msg if msg.startswith(path) else f'{path}: {msg}') from None
     return mf
 
 

@@ -637,6 +637,54 @@ def from_flat(values: dict) -> ModelFile:
     return from_parameters(nest(values))
 
 
+def yaml_error(path: str, exc: Exception) -> str:
+    """
+    Say in one line why a file is not YAML: the file, the line and column, the reason.
+
+    ``exc`` is PyYAML's error (its marks count from 0; the message counts from 1) or the
+    UnicodeDecodeError of a file that is not UTF-8 text.
+    """
+    if isinstance(exc, UnicodeDecodeError):
+        return f'{path}: not UTF-8 text (byte {exc.start}: {exc.reason})'
+    mark = getattr(exc, 'problem_mark', None)
+    where = f'{path}: line {mark.line + 1}, column {mark.column + 1}' if mark else path
+    reason = getattr(exc, 'problem', None) or str(exc)
+    context, at = getattr(exc, 'context', None), getattr(exc, 'context_mark', None)
+    if context:
+        reason += f' ({context}' + (
+            f' at line {at.line + 1}, column {at.column + 1})' if at else ')'
+        )
+    return ' '.join(f'{where}: not valid YAML: {reason}'.split())
+
+
+def read_yaml(path: str):
+    """Return the YAML document of a file; ModelFileError (one line) when it is not YAML."""
+    try:
+        with open(path, encoding='utf-8') as fh:
+            return yaml.safe_load(fh)
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise ModelFileError(yaml_error(path, exc)) from None
+
+
+def yaml_syntax_error(path: str) -> str | None:
+    """
+    Return ``yaml_error`` for a file whose YAML does not parse, or None.
+
+    Only the syntax is checked (PyYAML's parser events, no construction), as a params
+    file's reader would; a file that cannot be opened gives None too (its reader reports
+    that).
+    """
+    try:
+        with open(path, encoding='utf-8') as fh:
+            for _ in yaml.parse(fh, Loader=yaml.SafeLoader):
+                pass
+    except OSError:
+        return None
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        return yaml_error(path, exc)
+    return None
+
+
 def load(path: str, node_keys=None) -> ModelFile:
     """
     Read and check a model file (ROS params YAML).
@@ -648,11 +696,7 @@ def load(path: str, node_keys=None) -> ModelFile:
         from .config import NODE_PARAMS  # config builds on this module
 
         node_keys = NODE_PARAMS
-    try:
-        with open(path, encoding='utf-8') as fh:
-            data = yaml.safe_load(fh)
-    except yaml.YAMLError as exc:
-        raise ModelFileError(f'{path}: not valid YAML: {exc}') from None
+    data = read_yaml(path)
     try:
         return parse(data, node_keys, path)
     except ModelFileError as exc:
