@@ -5,9 +5,14 @@ The commands say when they did not do their job, instead of saying they did.
   says so, writes the model where it stopped and exits 3;
 - a params or model file that is not YAML is refused in one line naming the file, the
   line and the column (exit 2) by ``sweep``, ``fit``, ``process``, ``thickwrap_node`` and
-  ``abduction_source``.
+  ``abduction_source``;
+- ``process`` refuses an empty file and a file that is not MCAP by name, warns about a
+  muscle left without its excitation topic and says so in ``summary.json``, and creates
+  its output folder with the mode ``mkdir`` gives.
 """
 
+import json
+import math
 import os
 import subprocess
 import sys
@@ -15,12 +20,13 @@ import sys
 import numpy as np
 import pytest
 
-from thickwrap_ros import fit
+from thickwrap_ros import analysis, bag, fit
 from thickwrap_ros import model_file as mf
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONFIG = os.path.join(ROOT, 'config')
 LIB = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros')
+JOINT = 'shoulder_abduction'
 
 
 def run(*args, timeout=600, **kwargs):
@@ -35,6 +41,37 @@ def one_line(text: str) -> str:
     lines = text.strip().splitlines()
     assert len(lines) == 1, text
     return lines[0]
+
+
+def write_bag(path, n=40, rate=100.0, excitation_type=None, excitation_messages=False):
+    """
+    Write a small MCAP bag: /joint_states (the shoulder joint) and /deltoid/excitation.
+
+    The excitation topic has the type ``excitation_type`` (None: there is no such topic),
+    and a message of 0.5 before every JointState with ``excitation_messages``.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import get_typestore, Stores
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    JS = ts.types['sensor_msgs/msg/JointState']
+    Hdr = ts.types['std_msgs/msg/Header']
+    Time = ts.types['builtin_interfaces/msg/Time']
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        js = w.add_connection('/joint_states', JS.__msgtype__, typestore=ts)
+        if excitation_type is not None:
+            ex = w.add_connection('/deltoid/excitation', excitation_type, typestore=ts)
+        F64 = ts.types['std_msgs/msg/Float64']
+        for k in range(n):
+            ns = 10**9 + int(round(k * 1e9 / rate))
+            if excitation_messages:
+                w.write(ex, ns - 1000, ts.serialize_cdr(F64(0.5), F64.__msgtype__))
+            msg = JS(
+                Hdr(Time(ns // 10**9, ns % 10**9), 'base'), [JOINT],
+                np.array([0.3 + 0.5 * math.sin(k / 10.0)]), np.array([], dtype=float),
+                np.array([], dtype=float),
+            )  # fmt: skip
+            w.write(js, ns, ts.serialize_cdr(msg, JS.__msgtype__))
 
 
 # ------------------------------------------------------------------------------------ fit
@@ -141,3 +178,76 @@ def test_yaml_syntax_error_is_one_line_for_the_executables(tmp_path, exe):
     assert r.returncode == 2, r.stderr
     assert_names_the_place(r.stderr, bad)
     assert one_line(r.stderr).startswith(f'{exe}: ')
+
+
+# ------------------------------------------------------------------------------ process
+@pytest.mark.parametrize('content, says', [
+    (b'', 'the file is empty (0 bytes), not an MCAP recording'),
+    (np.random.default_rng(7).bytes(100_000), 'not an MCAP file: its 100000 bytes start with'),
+])
+def test_process_refuses_a_file_that_is_not_mcap(tmp_path, content, says):
+    bad = tmp_path / 'session.mcap'
+    bad.write_bytes(content)
+    out = tmp_path / 'out'
+    r = run('process', str(bad), '--out', str(out))
+    assert r.returncode == 2, r.stderr
+    line = one_line(r.stderr)
+    assert says in line and str(bad) in line and 'JointState' not in line
+    assert not out.exists()
+    # the same file in a bag folder without metadata.yaml
+    folder = tmp_path / 'bag'
+    folder.mkdir()
+    (folder / 'bag_0.mcap').write_bytes(content)
+    with pytest.raises(bag.InputError, match='empty' if not content else 'not an MCAP'):
+        analysis.process(str(folder))
+
+
+@pytest.mark.parametrize('excitation_type, why', [
+    (None, 'no topic /deltoid/excitation in the recording'),
+    ('std_msgs/msg/Float64', 'no message on /deltoid/excitation'),
+    ('std_msgs/msg/Float32', '/deltoid/excitation is a std_msgs/msg/Float32, not a '
+     'std_msgs/msg/Float64'),
+])
+def test_process_warns_about_a_muscle_without_excitation(tmp_path, excitation_type, why):
+    session = tmp_path / 'session'
+    write_bag(str(session), excitation_type=excitation_type)
+    out = tmp_path / 'out'
+    r = run('process', str(session), '--out', str(out), '--no-review', '--no-plots')
+    assert r.returncode == 0, r.stderr
+    warnings = [ln for ln in r.stderr.splitlines() if ln.startswith('warning:')]
+    assert len(warnings) == 1, r.stderr
+    assert warnings[0].startswith(f'warning: deltoid: {why}; it runs at zero excitation')
+    m = json.loads((out / 'summary.json').read_text())['muscles']['deltoid']
+    assert m['excitation_missing'] is True
+    assert m['excitation_looked_for'] == '/deltoid/excitation'
+    assert m['excitation_missing_reason'].startswith(why)
+
+
+def test_process_with_its_excitation_does_not_warn(tmp_path):
+    """The other side of the warning: the excitation topic with its messages."""
+    session = tmp_path / 'session'
+    write_bag(str(session), excitation_type='std_msgs/msg/Float64', excitation_messages=True)
+    out = tmp_path / 'out'
+    r = run('process', str(session), '--out', str(out), '--no-review', '--no-plots')
+    assert r.returncode == 0, r.stderr
+    assert 'warning' not in r.stderr
+    m = json.loads((out / 'summary.json').read_text())['muscles']['deltoid']
+    assert m['excitation_missing'] is False and m['excitation_topic'] == '/deltoid/excitation'
+    assert 'excitation_looked_for' not in m and m['ranges']['activation'][1] > 0.0
+
+
+@pytest.mark.parametrize('umask', [0o022, 0o077])
+def test_process_output_folder_honours_the_umask(tmp_path, umask):
+    csv = tmp_path / 'motion.csv'
+    csv.write_text('time,position,excitation\n0.0,0.1,0.2\n0.01,0.11,0.2\n0.02,0.12,0.2\n')
+    out = tmp_path / 'results' / 'run1'
+
+    def set_umask():
+        os.umask(umask)
+
+    r = run('process', str(csv), '--out', str(out), '--no-review', '--no-plots',
+            preexec_fn=set_umask)
+    assert r.returncode == 0, r.stderr
+    assert oct(os.stat(out).st_mode & 0o777) == oct(0o777 & ~umask)
+    for name in os.listdir(out):
+        assert oct(os.stat(out / name).st_mode & 0o777) == oct(0o666 & ~umask), name

@@ -297,6 +297,7 @@ def to_table(res: MuscleResult, rec: bag.Recording, st: Settings):
         'source': str(rec.source),
         'joint_topic': rec.joint_topic or '',
         'excitation_topic': rec.excitation_topics.get(res.name, ''),
+        'excitation_missing': res.name in rec.excitation_missing,
         'units': 'SI: s, m, rad, N, N m; stamp_ns in ns; input_velocity NaN where not given',
     }
     return pa.table(cols).replace_schema_metadata({k: str(v) for k, v in meta.items()})
@@ -407,9 +408,14 @@ def summary(rec: bag.Recording, results, st: Settings) -> dict:
             'samples': int(len(ok)),
             'status_counts': counts,
             'excitation_topic': rec.excitation_topics.get(r.name, ''),
+            'excitation_missing': r.name in rec.excitation_missing,
             'stream_restarts': int(c['restarted'].sum()),
             'compiled_samples': r.compiled,
         }
+        if r.name in rec.excitation_missing:
+            topic, why = rec.excitation_missing[r.name]
+            m['excitation_looked_for'] = topic
+            m['excitation_missing_reason'] = f'{why}: zero excitation throughout'
         if ok.any():
             ranges = {}
             for f in (
@@ -610,13 +616,15 @@ def write(out_dir: str, st, rec, results, write_csv=False, review=True, plots=Tr
     Write the outputs into ``out_dir``; return their paths.
 
     Everything is written into a temporary folder beside ``out_dir`` first and moved in
-    when complete, so a failure leaves nothing half-written.
+    when complete, so a failure leaves nothing half-written. A new ``out_dir`` gets the
+    mode ``mkdir`` would give it (0o777 less the umask), not mkdtemp's 0o700.
     """
     out_dir = os.path.abspath(out_dir)
     parent = os.path.dirname(out_dir)
     os.makedirs(parent, exist_ok=True)
     tmp = tempfile.mkdtemp(prefix=f'.{os.path.basename(out_dir)}.partial-', dir=parent)
     try:
+        os.chmod(tmp, 0o777 & ~_umask())
         files = _write_all(tmp, st, rec, results, write_csv, review, plots)
         if not os.path.exists(out_dir):
             os.rename(tmp, out_dir)
@@ -628,6 +636,20 @@ def write(out_dir: str, st, rec, results, write_csv=False, review=True, plots=Tr
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return [os.path.join(out_dir, os.path.basename(f)) for f in files]
+
+
+def _umask() -> int:
+    """Return the process' umask (from /proc where it is there; else set and put back)."""
+    try:
+        with open('/proc/self/status', encoding='ascii') as fh:
+            for line in fh:
+                if line.startswith('Umask:'):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o077)
+    os.umask(mask)
+    return mask
 
 
 # ----------------------------------------------------------------------------- command
@@ -660,6 +682,10 @@ def cmd_process(args) -> int:
         return 2
     if rec.damage:
         print(f'warning: {rec.damage}; processing what was read', file=sys.stderr)
+    for m, (topic, why) in rec.excitation_missing.items():
+        hint = '' if rec.kind == 'csv' else ' (--excitation-topic M:T names another topic)'
+        print(f'warning: {m}: {why}; it runs at zero excitation, so at zero activation{hint}',
+              file=sys.stderr)
     bar = tqdm(
         total=len(rec) * len(st.muscles), unit='sample', disable=not sys.stderr.isatty(),
         desc='process',

@@ -22,7 +22,13 @@ Damaged recordings:
 - an MCAP file whose end is missing (a recorder that was killed): everything before the
   damage is read and ``Recording.damage`` tells where reading stopped;
 - a bag folder without ``metadata.yaml``: its ``.mcap`` file is read the same way;
-- a damaged SQLite 3 file: :class:`InputError` (the command exits 2).
+- a damaged SQLite 3 file: :class:`InputError` (the command exits 2);
+- an empty ``.mcap`` file, or one that does not start with the MCAP magic bytes:
+  :class:`InputError`.
+
+A muscle whose excitation topic is missing, of another type or without a message runs
+at zero excitation; ``Recording.excitation_missing`` names the topic and the reason (the
+command warns, and ``summary.json`` says so).
 
 CSV (the format ``abduction_source`` replays): a header line naming the columns ``time``
 [s], ``position`` [rad] and optionally ``velocity`` [rad/s] and ``excitation`` (0..1);
@@ -43,6 +49,9 @@ import numpy as np
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 FLOAT64 = 'std_msgs/msg/Float64'
+#: The first bytes of every MCAP file (the MCAP specification, "Magic"): 0x89, "MCAP", the
+#: major version "0", CR, LF.
+MCAP_MAGIC = b'\x89MCAP0\r\n'
 
 
 class InputError(ValueError):
@@ -63,6 +72,8 @@ class Recording:
     velocity: np.ndarray  # joint velocity [rad/s]; NaN where not given
     excitation: dict  # muscle -> excitation at each sample (0..1)
     excitation_topics: dict  # muscle -> topic read ('' when none was found)
+    # muscle -> (topic looked for, why none was read) for each muscle left at zero excitation
+    excitation_missing: dict = field(default_factory=dict)
     errors: dict = field(default_factory=dict)  # sample index -> why its arrays mismatch
     skipped: int = 0  # JointState messages that do not name the joint
     zero_stamps: int = 0  # samples stamped with their log time
@@ -118,6 +129,7 @@ def _read_mcap_stream(path: str, wanted) -> _Raw:
     from mcap.records import Channel, Footer, Message, Schema
     from mcap.stream_reader import StreamReader
 
+    check_mcap_magic(path)
     size = os.path.getsize(path)
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, str]] = {}
@@ -157,6 +169,20 @@ def _read_mcap_stream(path: str, wanted) -> _Raw:
     data = {t: raw.get(t, []) for t in names}
     data_sorted = {t: sorted(v, key=lambda m: m[0]) for t, v in data.items()}
     return _Raw('mcap-stream', topics, data_sorted, damage, n)
+
+
+def check_mcap_magic(path: str) -> None:
+    """Raise InputError unless the file starts with the MCAP magic bytes (or is empty)."""
+    size = os.path.getsize(path)
+    if size == 0:
+        raise InputError(f'{path}: the file is empty (0 bytes), not an MCAP recording')
+    with open(path, 'rb') as fh:
+        head = fh.read(len(MCAP_MAGIC))
+    if head != MCAP_MAGIC:
+        raise InputError(
+            f'{path}: not an MCAP file: its {size} bytes start with {head!r}, not with the '
+            f'MCAP magic bytes {MCAP_MAGIC!r}'
+        )
 
 
 def _mcap_in(folder: str) -> str:
@@ -376,7 +402,7 @@ def read_bag(
     sec, nsec = stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000
     # the node's time of a stamp: sec + 1e-9 nanosec (the same float operations)
     t = sec.astype(float) + 1e-9 * nsec.astype(float)
-    excitation, used = {}, {}
+    excitation, used, missing = {}, {}, {}
     for m, topic in exc_topics.items():
         samples = [
             (log_ns, float(ts.deserialize_cdr(data, FLOAT64).data))
@@ -384,6 +410,12 @@ def read_bag(
         ]
         used[m] = topic if topic in raw.data else ''
         excitation[m] = excitation_at(dec['log_ns'], samples)
+        if topic not in raw.topics:
+            missing[m] = (topic, f'no topic {topic} in the recording')
+        elif raw.topics[topic] != FLOAT64:
+            missing[m] = (topic, f'{topic} is a {raw.topics[topic]}, not a {FLOAT64}')
+        elif not samples:
+            missing[m] = (topic, f'no message on {topic}')
     return Recording(
         source=path,
         kind=raw.kind,
@@ -395,6 +427,7 @@ def read_bag(
         velocity=dec['velocity'],
         excitation=excitation,
         excitation_topics=used,
+        excitation_missing=missing,
         errors=dec['errors'],
         skipped=dec['skipped'],
         zero_stamps=int(zero.sum()),
@@ -436,6 +469,10 @@ def read_csv(path: str, muscles) -> Recording:
         velocity=np.asarray(vel, dtype=float),
         excitation={m: exc.copy() for m in muscles},
         excitation_topics={m: 'excitation column' if u is not None else '' for m in muscles},
+        excitation_missing={} if u is not None else {
+            m: ('excitation column', f'no excitation column in {os.path.basename(path)}')
+            for m in muscles
+        },
         messages=len(t),
         read_seconds=time.perf_counter() - t0,
     )
