@@ -22,8 +22,10 @@ import pytest
 
 from thickwrap_ros import analysis, bag, fit
 from thickwrap_ros import model_file as mf
+from thickwrap_ros.config import thesis_config_path
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+THESIS = thesis_config_path()
 CONFIG = os.path.join(ROOT, 'config')
 LIB = os.path.join(ROOT, 'install', 'thickwrap_ros', 'lib', 'thickwrap_ros')
 JOINT = 'shoulder_abduction'
@@ -212,7 +214,8 @@ def test_process_warns_about_a_muscle_without_excitation(tmp_path, excitation_ty
     session = tmp_path / 'session'
     write_bag(str(session), excitation_type=excitation_type)
     out = tmp_path / 'out'
-    r = run('process', str(session), '--out', str(out), '--no-review', '--no-plots')
+    r = run('process', '--config', THESIS, str(session), '--out', str(out), '--no-review',
+            '--no-plots')
     assert r.returncode == 0, r.stderr
     warnings = [ln for ln in r.stderr.splitlines() if ln.startswith('warning:')]
     assert len(warnings) == 1, r.stderr
@@ -228,7 +231,8 @@ def test_process_with_its_excitation_does_not_warn(tmp_path):
     session = tmp_path / 'session'
     write_bag(str(session), excitation_type='std_msgs/msg/Float64', excitation_messages=True)
     out = tmp_path / 'out'
-    r = run('process', str(session), '--out', str(out), '--no-review', '--no-plots')
+    r = run('process', '--config', THESIS, str(session), '--out', str(out), '--no-review',
+            '--no-plots')
     assert r.returncode == 0, r.stderr
     assert 'warning' not in r.stderr
     m = json.loads((out / 'summary.json').read_text())['muscles']['deltoid']

@@ -3,7 +3,7 @@ Every ``python`` block of README.md runs as it is written.
 
 Each block runs in a fresh folder that holds what the README's examples take as given: a
 rosbag2 bag ``session_bag/`` (MCAP, written here with ``rosbags``) with the shoulder
-joint on ``/joint_states`` and an excitation on ``/deltoid/excitation``.
+joint on ``/joint_states`` and an excitation for each muscle of the default preset.
 """
 
 import math
@@ -36,10 +36,12 @@ def write_session_bag(path: str, n: int = 200, rate: float = 100.0) -> None:
     F64 = ts.types['std_msgs/msg/Float64']
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         js = w.add_connection('/joint_states', JS.__msgtype__, typestore=ts)
-        ex = w.add_connection('/deltoid/excitation', F64.__msgtype__, typestore=ts)
+        excitations = [w.add_connection(f'/{m}/excitation', F64.__msgtype__, typestore=ts)
+                       for m in ('middle_deltoid', 'supraspinatus')]  # the default preset's
         for k in range(n):
             ns = 10**9 + int(round(k * 1e9 / rate))
-            w.write(ex, ns - 1000, ts.serialize_cdr(F64(0.3), F64.__msgtype__))
+            for ex in excitations:
+                w.write(ex, ns - 1000, ts.serialize_cdr(F64(0.3), F64.__msgtype__))
             th = 0.7 - 0.6 * math.cos(2 * math.pi * 0.5 * k / rate)
             msg = JS(Hdr(Time(ns // 10**9, ns % 10**9), 'base'), [JOINT], np.array([th]),
                      np.array([], dtype=float), np.array([], dtype=float))
