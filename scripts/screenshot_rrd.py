@@ -2,7 +2,7 @@
 """
 Screenshot of a recording in Rerun's web viewer, as a user sees it, in headless Chromium.
 
-    python scripts/screenshot_rrd.py out/deltoid_demo.rrd docs/review.png [--wait 600]
+    python scripts/screenshot_rrd.py out/shoulder_demo.rrd docs/review.png [--wait 600]
     python scripts/screenshot_rrd.py --synthetic out/review_demo.rrd docs/review.png
 
 Serves FILE.rrd with ``rerun --serve-web --web-viewer-port P --port G FILE.rrd``, opens
@@ -235,6 +235,9 @@ def _write_png(png: str, data: bytes) -> None:
     try:
         with os.fdopen(fd, 'wb') as fh:
             fh.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # as a plain open() would create it
         os.replace(tmp, png)
     except BaseException:
         os.unlink(tmp)
