@@ -11,7 +11,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.csv')),
         ('share/' + package_name + '/config/targets', glob('config/targets/*.csv')),
         ('share/' + package_name + '/launch', glob('launch/*.py')),
     ],
@@ -24,8 +24,9 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'thickwrap_node = thickwrap_ros.node:main',
-            'abduction_source = thickwrap_ros.source:main',
+            'thickwrap_node = thickwrap_ros.ros.node:main',
+            'abduction_source = thickwrap_ros.ros.source:main',
+            'emg_envelope = thickwrap_ros.ros.emg_envelope:main',
         ],
     },
 )

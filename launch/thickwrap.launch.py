@@ -29,7 +29,7 @@ from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
-from thickwrap_ros.config import excitation_topics
+from thickwrap_ros.model.presets import excitation_topics
 
 PACKAGE = 'thickwrap_ros'
 

@@ -12,7 +12,7 @@ protocol (``Page.captureScreenshot``) every ``--poll`` seconds. The viewer is a 
 canvas, so the page's DOM does not tell when it has drawn; the captures do:
 
 - the recording's views are up when at least ``VIEW_FRACTION`` of the pixels have the
-  first muscle's colour (``thickwrap_ros.rerun_log.COLOURS[0]``, the outline and the
+  first muscle's colour (``thickwrap_ros.review.logger.COLOURS[0]``, the outline and the
   series of the first muscle), which Rerun's welcome page and its loading screens lack;
 - they have settled when ``SETTLED_CAPTURES`` consecutive captures with the views differ
   in at most ``CHANGED_FRACTION`` of their pixels (the axes rescale while data comes in).
@@ -23,7 +23,7 @@ with the reason and the last lines Rerun logged, and writes no PNG. Loading took
 60 s on a quiet 2-core machine with software rendering, and 150 s or more on a busy one.
 
 ``--synthetic`` first records FILE.rrd with the review logger from a solver run over
-abduction cycles of the configured muscle (``thickwrap_ros.review_demo``): the first one
+abduction cycles of the configured muscle (``thickwrap_ros.review.demo``): the first one
 goes past the valid range, so that status changes show, and the recording ends with the arm
 at 52 degrees on its way up.
 
@@ -97,9 +97,9 @@ def wait_http(url: str, timeout: float) -> bytes:
 
 def record_synthetic(path: str) -> None:
     sys.path.insert(0, ROOT)
-    from thickwrap_ros.config import load_muscles
-    from thickwrap_ros.rerun_log import RerunLogger
-    from thickwrap_ros.review_demo import abduction_samples, feed
+    from thickwrap_ros.model.presets import load_muscles
+    from thickwrap_ros.review.logger import RerunLogger
+    from thickwrap_ros.review.demo import abduction_samples, feed
 
     cfg = load_muscles()[0]
     movement = abduction_samples(cfg, rate_hz=1000.0, cycles=2.3, top_deg=(103.0, 80.0),
@@ -254,7 +254,7 @@ def screenshot(
     write nothing, when the views have not settled within ``wait_s`` seconds.
     """
     sys.path.insert(0, ROOT)
-    from thickwrap_ros.rerun_log import COLOURS
+    from thickwrap_ros.review.colours import COLOURS
 
     rerun = shutil.which('rerun') or os.path.join(os.path.dirname(sys.executable), 'rerun')
     chromium = shutil.which('chromium') or shutil.which('chromium-browser')

@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# The test command: set up (if needed), then run the whole test suite.
+# The test command: set up (if needed), then run the whole test suite; without arguments
+# also the pure tier (test/solver and test/model in a venv of numpy, scipy and PyYAML only,
+# scripts/test_pure.sh).
 set -euo pipefail
 # shellcheck disable=SC1091
 source "$(dirname "$0")/prepare.sh" --dev
@@ -11,7 +13,7 @@ if [ ! .venv/.opensim-installed -nt requirements-opensim.txt ] \
   python -m pip install -q -c constraints.txt -r requirements-opensim.txt
   touch .venv/.opensim-installed
 fi
-# chromium, for the screenshot tool's test (test/test_screenshot.py), from the system's
+# chromium, for the screenshot tool's test (test/review/test_screenshot.py), from the system's
 # package manager when it is missing
 if ! command -v chromium >/dev/null 2>&1; then
   echo "[test] installing chromium (apt-get)"
@@ -33,5 +35,9 @@ set -e
 if [ "$rc" -eq 5 ]; then
   echo "no tests were collected" >&2
   exit 1
+fi
+if [ "$#" -eq 0 ] && [ "$rc" -eq 0 ]; then
+  echo "[test] the pure tier, without numba, ROS or Rerun (scripts/test_pure.sh)"
+  bash scripts/test_pure.sh || rc=$?
 fi
 exit "$rc"

@@ -40,3 +40,32 @@ def pytest_terminal_summary(terminalreporter):
         terminalreporter.write_sep('-', 'figures (THICKWRAP_FIGURE_DIR)')
         for path in _FIGURES:
             terminalreporter.write_line(path)
+
+
+@pytest.fixture()
+def cli():
+    """Run ``python -m thickwrap_ros ARGS`` from the repository; return the finished process."""
+    import subprocess
+
+    def run(*args, timeout=600, **kwargs):
+        return subprocess.run([sys.executable, '-m', 'thickwrap_ros', *map(str, args)],
+                              capture_output=True, text=True, timeout=timeout, cwd=ROOT,
+                              **kwargs)
+
+    return run
+
+
+@pytest.fixture(scope='session')
+def thesis():
+    """Return the thesis preset (``config/deltoid.yaml``), checked as the node checks it."""
+    from thickwrap_ros.model.presets import load_model, thesis_config_path
+
+    return load_model(thesis_config_path())
+
+
+@pytest.fixture(scope='session')
+def shoulder():
+    """Return the default preset (``config/shoulder.yaml``), checked as the node checks it."""
+    from thickwrap_ros.model.presets import default_config_path, load_model
+
+    return load_model(default_config_path())

@@ -9,6 +9,7 @@ find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MuscleState.msg"
   "msg/MuscleContour.msg"
+  "msg/EMG.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

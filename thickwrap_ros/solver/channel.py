@@ -5,23 +5,15 @@ One muscle's per-sample pipeline: (t, theta, theta_dot, excitation) in, a ``Read
 state that a stream of samples carries from one sample to the next:
 
 - the :class:`~thickwrap_ros.solver.tracker.Tracker` (warm-started poses);
-- the first-order activation state (``muscle.Activation``);
+- the first-order activation state (``muscle.Activation``), or, sample by sample, an
+  activation given with the sample (the EMG chain's, ``emg``), which it then follows;
 - the stamp and angle of the last accepted sample, for stamp order and the velocity
   estimate.
 
-Stream rules (the conventions of tf2's buffer for time that jumps back):
-
-- a stamp older than the previous one means the stream restarted (a bag loop, a
-  simulator reset, a driver restart): the channel resets its tracker, activation and
-  velocity estimate, marks the reading ``restarted`` and answers the sample as the first of
-  a new stream;
-- a stamp equal to the previous one is ``BAD_INPUT`` (a repeated sample);
-- a non-finite stamp, angle, velocity or excitation is ``BAD_INPUT``, and so is a velocity
-  beyond ``max_joint_velocity``;
-- an angle outside the tracker's range is ``OUT_OF_RANGE``.
-
-The joint velocity is the one given with the sample; without one it is estimated by the
-backward difference to the last accepted sample (zero for the first sample of a stream).
+The stream rules are ``stream.check``'s (the conventions of tf2's buffer for time that
+jumps back); on a stamp that goes back the channel resets its tracker, activation and
+velocity estimate, marks the reading ``restarted`` and answers the sample as the first of a
+new stream. An angle outside the tracker's range is ``OUT_OF_RANGE``.
 Force and torque follow from the Hill model (``muscle.muscle_force``), with the torque
 tau = F r, r = -dl/dtheta (see ``muscle``). Every numeric field of a ``Reading`` is finite;
 fields a failed sample has no value for are 0.0.
@@ -33,8 +25,9 @@ from dataclasses import dataclass
 import enum
 import math
 
+from . import stream
 from .muscle import Activation, HillParameters, muscle_force
-from .pose import Model
+from .pose import Model, Pose
 from .tracker import BAD_INPUT, OK, OUT_OF_RANGE, Sample, Tracker
 
 #: Default largest joint speed accepted [rad/s]; faster input is BAD_INPUT.
@@ -55,7 +48,12 @@ _FROM_TRACKER = {OK: Status.OK, OUT_OF_RANGE: Status.OUT_OF_RANGE, BAD_INPUT: St
 
 @dataclass(frozen=True, slots=True)
 class Reading:
-    """The answer to one sample. SI units; every number finite (0.0 where undefined)."""
+    """
+    The answer to one sample. SI units; every number finite (0.0 where undefined).
+
+    Its fields are those of ``fields.FIELDS`` (by ``Field.reading``), with the stamp ``t``
+    and the pose.
+    """
 
     status: Status
     message: str
@@ -76,11 +74,19 @@ class Reading:
     torque: float = 0.0  # F * moment_arm [N m]
     normalized_fiber_length: float = 0.0
     restarted: bool = False  # this sample began a new stream (its stamp went back)
-    sample: Sample | None = None  # the tracker's pose and joint quantities when OK
+    sample: Sample | None = None  # the tracker's pose and joint quantities (channel, OK)
+    pose_of: object = None  # a compiled OK sample: called with no argument, gives its Pose
 
     @property
     def ok(self) -> bool:
         return self.status == Status.OK
+
+    @property
+    def pose(self) -> Pose | None:
+        """Return the pose of an OK sample (for its contour), None otherwise."""
+        if self.sample is not None:
+            return self.sample.pose
+        return self.pose_of() if self.pose_of is not None else None
 
 
 def _finite(x: float) -> float:
@@ -125,56 +131,37 @@ class MuscleChannel:
         tr.update(0.5 * (tr.min_angle + tr.max_angle))
         tr.reset()
 
-    def step(self, t: float, theta: float, theta_dot: float | None, excitation: float) -> Reading:
-        """Answer one sample; never raises for any float input."""
+    def step(self, t: float, theta: float, theta_dot: float | None, excitation: float,
+             activation: float | None = None) -> Reading:
+        """
+        Answer one sample; never raises for any float input.
+
+        ``activation`` None or NaN: the activation follows the excitation through the
+        first-order dynamics; otherwise it is that value, clamped to [0, 1] (the excitation
+        is then only reported).
+        """
         t, theta = float(t), float(theta)
         u = float(excitation)
         a_now = self.activation.a
-        if not math.isfinite(t):
-            return self._fail(Status.BAD_INPUT, f'stamp is {t}', t, theta, u, a_now)
+        given = theta_dot is not None
+        td = float(theta_dot) if given else math.nan
+        code, theta_dot, uc = self._check(t, theta, td, given, u)
         restarted = False
-        if self.last_t is not None:
-            if t == self.last_t:
-                return self._fail(
-                    Status.BAD_INPUT,
-                    f'stamp {t:.9f} s repeats the previous one',
-                    t,
-                    theta,
-                    u,
-                    a_now,
-                )
-            if t < self.last_t:
-                self.reset()
-                self.restarts += 1
-                restarted = True
-                a_now = self.activation.a
-        if not math.isfinite(theta):
-            return self._fail(Status.BAD_INPUT, f'joint position is {theta}', t, theta, u, a_now)
-        if not math.isfinite(u):
-            return self._fail(Status.BAD_INPUT, f'excitation is {u}', t, theta, u, a_now)
-        u = min(1.0, max(0.0, u))
-        if theta_dot is not None:
-            theta_dot = float(theta_dot)
-            if not math.isfinite(theta_dot):
-                return self._fail(
-                    Status.BAD_INPUT, f'joint velocity is {theta_dot}', t, theta, u, a_now
-                )
-        elif self.last_t is not None:
-            theta_dot = (theta - self.last_theta) / (t - self.last_t)
-        else:
-            theta_dot = 0.0
-        if abs(theta_dot) > self.max_joint_velocity:
-            return self._fail(
-                Status.BAD_INPUT,
-                f'joint velocity {theta_dot:.4g} rad/s beyond max_joint_velocity '
-                f'{self.max_joint_velocity} rad/s',
-                t,
-                theta,
-                u,
-                a_now,
-            )
+        if code == stream.RESTART:
+            self.reset()
+            self.restarts += 1
+            restarted = True
+            a_now = self.activation.a
+            code, theta_dot, uc = self._check(t, theta, td, given, u)
+        if code != stream.ACCEPT:
+            return self._fail(Status.BAD_INPUT, self._reason(code, t, theta, td, u, theta_dot),
+                              t, theta, u, a_now)
+        u = uc
         dt = t - self.last_t if self.last_t is not None else 0.0
-        act = self.activation.step(u, dt)
+        if activation is None or math.isnan(activation):
+            act = self.activation.step(u, dt)
+        else:
+            act = self.activation.a = min(1.0, max(0.0, float(activation)))
         self.last_t, self.last_theta = t, theta
         res = self.tracker.try_update(theta, theta_dot)
         if res.sample is None:
@@ -206,6 +193,28 @@ class MuscleChannel:
             hill.force, hill.passive_force, torque, hill.normalized_fiber_length,
             restarted, smp,
         )  # fmt: skip
+
+    def _check(self, t, theta, theta_dot, given, u):
+        """``stream.check`` against the channel's last accepted sample."""
+        have = self.last_t is not None
+        return stream.check(have, self.last_t if have else 0.0,
+                            self.last_theta if have else 0.0, t, theta, theta_dot, given, u,
+                            self.max_joint_velocity)
+
+    def _reason(self, code: int, t, theta, theta_dot, u, velocity) -> str:
+        """Say why ``stream.check`` refused a sample."""
+        if code == stream.BAD_STAMP:
+            return f'stamp is {t}'
+        if code == stream.REPEAT:
+            return f'stamp {t:.9f} s repeats the previous one'
+        if code == stream.BAD_ANGLE:
+            return f'joint position is {theta}'
+        if code == stream.BAD_EXCITATION:
+            return f'excitation is {u}'
+        if code == stream.BAD_VELOCITY:
+            return f'joint velocity is {theta_dot}'
+        return (f'joint velocity {velocity:.4g} rad/s beyond max_joint_velocity '
+                f'{self.max_joint_velocity} rad/s')
 
     def refuse(self, t: float, message: str, excitation: float) -> Reading:
         """Return a BAD_INPUT reading for a sample rejected before it reaches the channel."""

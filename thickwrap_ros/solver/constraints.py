@@ -71,8 +71,10 @@ def evaluate(
     """
     s_oa, sig_a, sig_b, q = (float(v) for v in z)
     ds = drive.evaluate(p, q)
-    if wrap_mod.choose(method, surface) == wrap_mod.FAST:
-        g, G_z, G_p, w = fast.constraints(surface, profile, s_oa, sig_a, sig_b, ds)
+    method = wrap_mod.choose(method, surface)
+    if method in wrap_mod.SETTINGS:
+        g, G_z, G_p, w = fast.constraints(surface, profile, s_oa, sig_a, sig_b, ds,
+                                          wrap_mod.SETTINGS[method])
         return Evaluation(g, G_z, G_p, w, ds.eps, ds)
     w = wrap_mod.integrate(surface, profile, sig_a, sig_b, s_oa, ds.eps, method)
     g, G_z, G_p = kernel.constraint_system(w.kernel_args, s_oa, profile.l0, ds.kernel_args)

@@ -21,9 +21,11 @@ import math
 
 from scipy.optimize import brentq
 
-from .drives import HumerusDrive
+from .drives import humerus_ends, HumerusArgs, HumerusDrive
+from .jit import jit
 from .pose import Model, Pose, SolveError
 from .strand_gap import strand_gap
+from .thickness import ProfileArgs, strain_constants, strain_range_of
 
 #: Samples along the straight muscle before the minimum gap is refined.
 GAP_SAMPLES = 64
@@ -64,19 +66,77 @@ def gap(model: Model, o, i, eps: float) -> tuple[float, float, float]:
     )
 
 
-def straight(model: Model, p: float) -> tuple[Pose, float]:
-    """Return the free straight configuration at driver p and its gap (humerus drive only)."""
+@jit
+def straight_of(surf, prof, drive, theta, last):
+    """
+    Return the free straight strand of the humerus drive ``drive`` at theta (plain tuples).
+
+    (in strain range, length, eps, e, dl/dtheta, gap, s at the closest approach, sigma of
+    the closest surface point, I): l = |I - O|, eps = l/l0 - 1,
+    e = (I - O)/l, dl/dtheta = e . dI/dtheta, and the gap of ``strand_gap``.
+    ``last``: (I, eps, gap, s, sigma) of the last free pose when the gap may be bounded
+    from it (``clearance``), or None. When the bound stays >= 0 the strand is certainly
+    clear; the gap returned is then that bound, the closest approach the last pose's, and
+    the gap is not evaluated.
+    """
+    o = HumerusArgs(*drive).o
+    i, di = humerus_ends(drive, theta)
+    length = math.hypot(i[0] - o[0], i[1] - o[1])
+    eps = length / ProfileArgs(*prof).l0 - 1.0
+    lo, hi = strain_range_of(prof)
+    e = ((i[0] - o[0]) / length, (i[1] - o[1]) / length)
+    dl = e[0] * di[0] + e[1] * di[1]
+    if not lo < eps < hi:
+        return False, length, eps, e, dl, 0.0, 0.0, 0.0, i
+    if last is not None:
+        i_last, eps_last, gap_last, s_last, sigma_last = last
+        bound = gap_last - clearance_loss(prof, o, i_last, eps_last, i, eps)
+        if bound >= 0.0:
+            return True, length, eps, e, dl, bound, s_last, sigma_last, i
+    g, s_min, sigma = strand_gap(surf, prof, o, i, eps, GAP_SAMPLES, GAP_S_TOL)
+    return True, length, eps, e, dl, g, s_min, sigma, i
+
+
+@jit
+def clearance_loss(prof, o, i0, eps0, i1, eps1):
+    """
+    Return a bound on how much the gap of the straight strand O -> I can shrink from I0 to I1.
+
+    The inner boundary at u = s/l in [0, 1] is C(u) = O + u (I - O) - G B(u l0) e_perp with
+    G = scale g(eps) (``thickness``), and the signed distance to a convex surface is
+    1-Lipschitz, so the gap falls by at most max_u |C1(u) - C0(u)| <=
+    |dI| + max|B| (|dG| + |G0| 2 |dI| / l0_strand), with |de_perp| <= 2 |dI| / |I0 - O|.
+    """
+    c0, c1, c2, l0 = prof[0], prof[1], prof[2], prof[3]  # ProfileArgs
+    g0 = strain_constants(prof, eps0)[3]  # scale g(eps)
+    g1 = strain_constants(prof, eps1)[3]
+    b_max = max(abs(c0), abs(c0 + l0 * (c1 + l0 * c2)))
+    if c2 != 0.0:
+        u = min(max(-c1 / (2.0 * c2), 0.0), l0)
+        b_max = max(b_max, abs(c0 + u * (c1 + u * c2)))
+    di = math.hypot(i1[0] - i0[0], i1[1] - i0[1])
+    l_0 = math.hypot(i0[0] - o[0], i0[1] - o[1])
+    return di + b_max * (abs(g1 - g0) + abs(g0) * 2.0 * di / l_0)
+
+
+def straight(model: Model, p: float, last: Pose | None = None) -> tuple[Pose, float]:
+    """
+    Return the free straight configuration at driver p and its gap (humerus drive only).
+
+    ``last``: the last free pose, when the gap may be bounded from it (``straight_of``); the
+    pose's ``clearance`` is then that bound, else the gap.
+    """
     drive = model.drive
     if not isinstance(drive, HumerusDrive):
         raise SolveError('the free straight configuration needs a humerus drive')
-    ds = drive.evaluate(p, 0.0)
-    o, i = ds.o, ds.i
-    length = math.dist(o, i)
-    eps = length / model.profile.l0 - 1.0
-    _check_strain(model, eps)
-    e = ((i[0] - o[0]) / length, (i[1] - o[1]) / length)
-    dl = e[0] * ds.di_dp[0] + e[1] * ds.di_dp[1]
-    g, s_min, sigma = gap(model, o, i, eps)
+    ref = None
+    if last is not None and not last.in_contact:
+        ref = (last.i, last.strain, last.clearance, last.s_oa, last.sigma_a)
+    ok, length, eps, e, dl, g, s_min, sigma, i = straight_of(
+        model.surface.kernel_args, model.profile.kernel_args, drive.kernel_args, float(p), ref)
+    if not ok:
+        _check_strain(model, eps)
+    o = drive.o
     r_b = (o[0] + s_min * e[0], o[1] + s_min * e[1])
     pose = Pose(
         p=float(p),
@@ -97,6 +157,7 @@ def straight(model: Model, p: float) -> tuple[Pose, float]:
         e_cb=e,
         r_b=r_b,
         in_contact=False,
+        clearance=g,
     )
     return pose, g
 

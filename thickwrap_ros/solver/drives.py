@@ -56,6 +56,16 @@ def _floats(v) -> Vec:
 ZERO: Vec = (0.0, 0.0)
 
 
+class HumerusArgs(NamedTuple):
+    """``HumerusDrive.kernel_args``: the drive as the compiled functions take it."""
+
+    o: Vec  # origin O [m]
+    j: Vec  # joint centre J [m]
+    length_ji: float  # |JI| along the humeral axis [m]
+    offset: float  # insertion offset across the axis [m]
+    rhythm: float  # humerus turn per unit theta [-]
+
+
 @jit
 def humerus_ends(drive, theta):
     """
@@ -69,7 +79,7 @@ def humerus_ends(drive, theta):
     numbers as I = J + d (-sin theta, -cos theta). Compiled, so that the fast path calls it
     at no cost.
     """
-    _, j, length_ji, offset, rhythm = drive
+    _, j, length_ji, offset, rhythm = drive  # HumerusArgs
     phi = rhythm * theta
     c = math.cos(phi)
     s = math.sin(phi)
@@ -124,14 +134,11 @@ class HumerusDrive:
 
     @cached_property
     def kernel_args(self) -> tuple:
-        """(O, J, |JI|, offset, rhythm) as floats: the drive as ``humerus_ends`` takes it."""
-        return (
-            (float(self.o[0]), float(self.o[1])),
-            (float(self.j[0]), float(self.j[1])),
-            float(self.length_ji),
-            float(self.offset),
-            float(self.rhythm),
-        )
+        """Return the drive as ``humerus_ends`` takes it: a plain tuple, ``HumerusArgs``' order."""
+        return tuple(HumerusArgs(
+            (float(self.o[0]), float(self.o[1])), (float(self.j[0]), float(self.j[1])),
+            float(self.length_ji), float(self.offset), float(self.rhythm),
+        ))
 
     def insertion(self, theta: float) -> Vec:
         return humerus_ends(self.kernel_args, theta)[0]

@@ -1,22 +1,24 @@
 """
-The fast path: one compiled call per constraint evaluation and per Newton solve on an ellipse.
+The fast path: one compiled call per constraint evaluation and per Newton solve.
 
 This module is the only caller of the compiled orchestration; everything else reaches the
 fast path through it:
 
-- ``constraints.evaluate`` (method 'fast') calls ``constraints``, which runs
-  ``wrap_constraints``: the inner integration (``kernel.erk_wrap``, Eq. 6.47-6.50), the end
+- ``constraints.evaluate`` (method 'fast' or 'lean') calls ``constraints``, which runs
+  ``wrap_constraints``: the inner integration (``kernel.erk_wrap``, or ``lean.lean_wrap``
+  when the settings say ``lean``; Eq. 6.47-6.50), the end
   frames and profile points, the pull transmission
   ds_OB/ds_OA = exp(kappa_v) rho_A/rho_B (ds/dphi)_B/(ds/dphi)_A (Eq. 6.44) and the
   constraints (``kernel.constraint_system``, Eq. 6.33-6.36). The same steps run in Python in
   ``wrap.integrate`` and ``constraints.evaluate`` on the reference path;
 - ``pose.Model.newton`` (humerus drive) calls ``newton``, which runs ``pose.Model``'s damped
   Newton iteration (``newton_python``) compiled, ``newton_of``;
-- ``batch``'s compiled trajectory loop calls ``newton_of`` from compiled code.
+- ``warm.warm_of`` (the tracker's warm update, which the compiled trajectory loop calls too)
+  calls ``newton_of`` and ``humerus_constraints`` from compiled code.
 
 Compiled functions take their inputs as a few bundles, each a plain tuple in the order of the
-NamedTuple that names it (``Ellipse.kernel_args``, ``Profile.kernel_args``,
-``HumerusDrive.kernel_args``, ``DriveState.kernel_args``, ``wrap.FIXED_SETTINGS`` for
+NamedTuple that names it (the surface's ``kernel_args``, ``shapes.py``, ``Profile.kernel_args``,
+``HumerusDrive.kernel_args``, ``DriveState.kernel_args``, ``wrap.SETTINGS`` for
 ``kernel.FixedStep``, a ``NewtonSettings`` tuple). Inside compiled code the bundles and
 results are named (``FixedStep(*fixed)``, ``Evaluated``, ``Newton``), which numba compiles
 away. Plain tuples cross the boundary because numba types a NamedTuple argument in Python
@@ -32,14 +34,22 @@ from typing import NamedTuple
 import numpy as np
 
 from . import kernel, wrap
-from .drives import DriveState, humerus_ends, ZERO
+from .drives import DriveState, humerus_ends, HumerusArgs, ZERO
 from .jit import jit
 from .kernel import (
-    constraint_system, erk_wrap, FixedStep, Rates, rates_from, solve_small, WRAP_ARC,
-    WRAP_BAD_DENOMINATOR, WRAP_OK,
+    constraint_system,
+    erk_wrap,
+    FixedStep,
+    Rates,
+    rates_from,
+    solve_small,
+    WRAP_ARC,
+    WRAP_BAD_DENOMINATOR,
+    WRAP_OK,
 )  # fmt: skip
-from .surface import ellipse_frame, Frame
-from .thickness import profile_point, ProfilePoint
+from .lean import lean_wrap, surface_frame
+from .surface import Frame
+from .thickness import profile_point, ProfileArgs, ProfilePoint
 
 #: Status codes of ``newton_of`` besides WRAP_OK (success).
 NEWTON_BAD_START, NEWTON_LEFT_DOMAIN, NEWTON_NOT_CONVERGED, NEWTON_SINGULAR = 10, 11, 12, 13
@@ -82,15 +92,16 @@ class Newton(NamedTuple):
 @jit
 def wrap_constraints(surf, prof, fixed, s_oa, sigma_a, sigma_b, drive_state):
     """
-    Evaluate ``constraints.evaluate`` on an ellipse in one compiled call; return ``Evaluated``.
+    Evaluate ``constraints.evaluate`` in one compiled call; return ``Evaluated``.
 
     ``surf``, ``prof``, ``fixed``, ``drive_state``: bundles as in the module docstring; the
     strain is the drive state's. The status is WRAP_BAD_DENOMINATOR when 1 + b dalpha/ds at
-    either end is not above ``fixed``'s smallest denominator, or that of ``kernel.erk_wrap``.
+    either end is not above ``fixed``'s smallest denominator, or that of the integration. The
+    end frames come from ``lean.surface_frame``, the one evaluation of the surface.
     """
     st = FixedStep(*fixed)
     eps = DriveState(*drive_state).eps
-    fa = ellipse_frame(surf, sigma_a)
+    fa = surface_frame(surf, sigma_a, math.cos(sigma_a), math.sin(sigma_a))
     pa = profile_point(prof, s_oa, eps)
     ra = Rates(*rates_from(fa, pa))
     status = WRAP_OK
@@ -99,24 +110,27 @@ def wrap_constraints(surf, prof, fixed, s_oa, sigma_a, sigma_b, drive_state):
         status = WRAP_BAD_DENOMINATOR
     elif sigma_b != sigma_a:
         n = max(1, math.ceil(abs(sigma_b - sigma_a) / st.max_step))
-        s_ob, k_eps, k_v, status = erk_wrap(surf, prof, fixed, sigma_a, sigma_b, s_oa, eps, n)
-    fb = ellipse_frame(surf, sigma_b)
+        if st.lean:
+            s_ob, k_eps, k_v, status = lean_wrap(surf, prof, fixed, sigma_a, sigma_b, s_oa, eps, n)
+        else:
+            s_ob, k_eps, k_v, status = erk_wrap(surf, prof, fixed, sigma_a, sigma_b, s_oa, eps, n)
+    fb = surface_frame(surf, sigma_b, math.cos(sigma_b), math.sin(sigma_b))
     pb = profile_point(prof, s_ob, eps)
     rb = Rates(*rates_from(fb, pb))
     if status == WRAP_OK and rb.den <= st.min_den:
         status = WRAP_BAD_DENOMINATOR
     pull = math.exp(k_v) * Frame(*fa).rho / Frame(*fb).rho * rb.dsdphi / ra.dsdphi  # Eq. 6.44
     w = (s_ob, k_eps, k_v, pull, ra.f, rb.f, fa, pa, fb, pb)  # wrap.Wrap's order
-    g, G_z, G_p = constraint_system(w, s_oa, prof[3], drive_state)  # prof[3] = l0
+    g, G_z, G_p = constraint_system(w, s_oa, ProfileArgs(*prof).l0, drive_state)
     return Evaluated(status, g, G_z, G_p, w, drive_state)
 
 
 @jit
-def _humerus_constraints(surf, prof, fixed, drive, theta, z, max_wrap):
+def humerus_constraints(surf, prof, fixed, drive, theta, z, max_wrap):
     """``wrap_constraints`` at unknowns z = (s_OA, sigma_A, sigma_B, eps) of the humerus drive."""
     i, di = humerus_ends(drive, theta)
     # HumerusDrive.evaluate: O fixed, q = eps
-    state = (drive[0], ZERO, ZERO, i, di, ZERO, z[3], 0.0, 1.0)
+    state = (HumerusArgs(*drive).o, ZERO, ZERO, i, di, ZERO, z[3], 0.0, 1.0)
     arc_ok = abs(z[2] - z[1]) < max_wrap
     sigma_b = z[2] if arc_ok else z[1]
     ev = wrap_constraints(surf, prof, fixed, z[0], z[1], sigma_b, state)
@@ -144,7 +158,7 @@ def _newton(status, iterations, z, ev):
 @jit
 def newton_of(surf, prof, fixed, drive, theta, z0, settings):
     """
-    ``pose.Model.newton_python`` for the humerus drive on an ellipse, compiled; ``Newton``.
+    ``pose.Model.newton_python`` for the humerus drive, compiled; ``Newton``.
 
     The same damped Newton iteration on Eq. (6.33)-(6.36): full step, halved while max|g|
     does not decrease, down to ``settings``' smallest damping. The status is WRAP_OK on
@@ -153,7 +167,7 @@ def newton_of(surf, prof, fixed, drive, theta, z0, settings):
     """
     ns = NewtonSettings(*settings)
     z = z0.copy()
-    ev = _humerus_constraints(surf, prof, fixed, drive, theta, z, ns.max_wrap)
+    ev = humerus_constraints(surf, prof, fixed, drive, theta, z, ns.max_wrap)
     if ev.status != WRAP_OK:
         return _newton(NEWTON_BAD_START, ev.status, z, ev)
     norm = _max_abs(ev.g)
@@ -172,7 +186,7 @@ def newton_of(surf, prof, fixed, drive, theta, z0, settings):
         step = 1.0
         while True:
             zt = z + step * dz
-            evt = _humerus_constraints(surf, prof, fixed, drive, theta, zt, ns.max_wrap)
+            evt = humerus_constraints(surf, prof, fixed, drive, theta, zt, ns.max_wrap)
             nt = _max_abs(evt.g) if evt.status == WRAP_OK else math.inf
             if nt < norm or step < ns.min_damping:
                 break
@@ -214,32 +228,39 @@ def to_wrap(w: tuple) -> wrap.Wrap:
     )  # fmt: skip
 
 
-def constraints(surface, profile, s_oa, sigma_a, sigma_b, drive_state: DriveState) -> tuple:
-    """Return (g, G_z, G_p, Wrap) of ``constraints.evaluate`` from one compiled call."""
+def constraints(surface, profile, s_oa, sigma_a, sigma_b, drive_state: DriveState,
+                fixed: tuple = wrap.FIXED_SETTINGS) -> tuple:
+    """
+    Return (g, G_z, G_p, Wrap) of ``constraints.evaluate`` from one compiled call.
+
+    ``fixed``: the integrator's settings (``wrap.SETTINGS``).
+    """
     wrap.check_arc(sigma_a, sigma_b)
     ev = wrap_constraints(
         surface.kernel_args,
         profile.kernel_args,
-        wrap.FIXED_SETTINGS,
+        fixed,
         float(s_oa),
         float(sigma_a),
         float(sigma_b),
         drive_state.kernel_args,
     )
-    raise_for_status(ev.status, ev.wrap[0])
+    raise_for_status(ev.status, to_wrap(ev.wrap).s_ob)
     return ev.g, ev.G_z, ev.G_p, to_wrap(ev.wrap)
 
 
-def newton(surface, profile, drive, theta: float, z0, settings: tuple) -> Newton:
+def newton(surface, profile, drive, theta: float, z0, settings: tuple,
+           fixed: tuple = wrap.FIXED_SETTINGS) -> Newton:
     """
     Run ``newton_of`` for a humerus drive; return ``Newton`` with Wrap and DriveState named.
 
-    ``settings``: a ``NewtonSettings`` as a plain tuple.
+    ``settings``: a ``NewtonSettings`` as a plain tuple; ``fixed``: the integrator's
+    settings (``wrap.SETTINGS``).
     """
     status, its, z, g, G_z, G_p, w, ds = humerus_newton(
         surface.kernel_args,
         profile.kernel_args,
-        wrap.FIXED_SETTINGS,
+        fixed,
         drive.kernel_args,
         float(theta),
         np.array(z0, dtype=float),

@@ -24,11 +24,12 @@ import os
 
 
 def sources_stamp(folder: str = os.path.dirname(__file__)) -> str:
-    """Return a digest of the contents of every module in ``folder`` (the solver package)."""
+    """Return a digest of the contents of every module below ``folder`` (the solver package)."""
     digest = hashlib.sha256()
-    for path in sorted(glob.glob(os.path.join(folder, '*.py'))):
+    for path in sorted(glob.glob(os.path.join(folder, '**', '*.py'), recursive=True)):
         with open(path, 'rb') as fh:
-            digest.update(os.path.basename(path).encode() + b'\0' + fh.read() + b'\0')
+            name = os.path.relpath(path, folder).encode()
+            digest.update(name + b'\0' + fh.read() + b'\0')
     return digest.hexdigest()
 
 

@@ -2,7 +2,8 @@
 Scalar numerical kernels shared by the reference and the fast path.
 
 The compiled twins of the surface and the profile live beside their Python classes
-(``surface.ellipse_frame``, ``thickness.profile_point``, ``drives.humerus_ends``); this module
+(``surface.ellipse_frame``, ``outline.outline_frame``, chosen by the surface's kind in
+``shapes.frame``; ``thickness.profile_point``, ``drives.humerus_ends``); this module
 holds the rest of the one copy of the algebra both paths run:
 
 - the right-hand side of the inner integration (Eq. 6.47-6.49), ``rates_from``;
@@ -16,12 +17,8 @@ by the NamedTuple it stands for (``Frame(*fr)``), which numba also compiles away
 compiled orchestration of one constraint evaluation and of one Newton solve is in
 ``fast.py``.
 
-Profiling the deltoid tracker showed that ``solve_ivp`` at rtol 1e-12 spends about 3 ms per
-inner integration (a few hundred right-hand-side calls at a few microseconds each plus its
-own overhead), which no Python-level change brings near the 100 us per update the node
-needs at 1 kHz; hence the compiled fixed-step kernel. Measured on the deltoid arc: classical
-RK4 at 0.01 rad steps took 29 us for errors of 1e-11 (relative to l0); the eighth-order
-Dormand-Prince tableau at 0.1 rad steps takes 10 us for errors of 1e-14.
+Why a compiled fixed-step kernel, with the measurements behind the choice of tableau and
+step: ``docs/performance.md``.
 """
 
 from __future__ import annotations
@@ -31,10 +28,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import shapes
 from .drives import DriveState
 from .jit import JIT, jit  # noqa: F401 - JIT is part of this module's interface
-from .surface import ellipse_frame, Frame
-from .thickness import profile_point, ProfilePoint
+from .surface import Frame
+from .thickness import profile_point, ProfileArgs, ProfilePoint
 
 #: Status codes of ``erk_wrap`` and ``fast.wrap_constraints``; WRAP_ARC: sigma_B - sigma_A
 #: outside (-max_wrap, max_wrap) (``fast.humerus_newton``).
@@ -58,6 +56,7 @@ class FixedStep(NamedTuple):
     A: np.ndarray  # Runge-Kutta tableau: stage coefficients (m, m)
     B: np.ndarray  # weights (m,)
     C: np.ndarray  # nodes (m,)
+    lean: bool  # the straight-line stages of ``lean.lean_wrap`` (same tableau) in place of A, B, C
 
 
 class Rates(NamedTuple):
@@ -72,6 +71,23 @@ class Rates(NamedTuple):
 
 
 @jit
+def rate_terms(rho, point):
+    """
+    (N, D, dN/ds, dD/ds, dN/deps, dD/deps) of f = phi' N/D at a point (Eq. 6.43, 6.48).
+
+    N = rho cos a + b, D = 1 + b a_s, from the curvature radius and a ``ProfilePoint`` tuple.
+    """
+    p = ProfilePoint(*point)
+    num = rho * p.cos_a + p.b
+    den = 1.0 + p.b * p.a_s
+    num_s = -rho * p.sin_a * p.a_s + p.tan_a
+    den_s = p.tan_a * p.a_s + p.b * p.a_ss
+    num_e = -rho * p.sin_a * p.a_e + p.b_e
+    den_e = p.b_e * p.a_s + p.b * p.a_se
+    return num, den, num_s, den_s, num_e, den_e
+
+
+@jit
 def rates_from(frame, point):
     """
     Return the fields of ``Rates`` from a surface frame and a profile point (plain tuples).
@@ -81,12 +97,7 @@ def rates_from(frame, point):
     """
     fr = Frame(*frame)
     p = ProfilePoint(*point)
-    num = fr.rho * p.cos_a + p.b
-    den = 1.0 + p.b * p.a_s
-    num_s = -fr.rho * p.sin_a * p.a_s + p.tan_a
-    den_s = p.tan_a * p.a_s + p.b * p.a_ss
-    num_e = -fr.rho * p.sin_a * p.a_e + p.b_e
-    den_e = p.b_e * p.a_s + p.b * p.a_se
+    num, den, num_s, den_s, num_e, den_e = rate_terms(fr.rho, p)
     F = num / den
     return (
         fr.dphi * F,
@@ -101,7 +112,7 @@ def rates_from(frame, point):
 @jit
 def _rhs(surf, prof, eps, sigma, s, z):
     """(ds/dsigma, dz/dsigma, dkappa_v/dsigma, denominator) of Eq. (6.47) at (sigma, s, z)."""
-    r = Rates(*rates_from(ellipse_frame(surf, sigma), profile_point(prof, s, eps)))
+    r = Rates(*rates_from(shapes.frame(surf, sigma), profile_point(prof, s, eps)))
     return r.f, r.f_s * z + r.f_e, r.h, r.den
 
 
@@ -110,14 +121,14 @@ def erk_wrap(surf, prof, fixed, sigma_a, sigma_b, s_oa, eps, n):
     """
     Integrate Eq. (6.47) by an explicit Runge-Kutta scheme over n equal steps.
 
-    ``surf``, ``prof``: ``Ellipse.kernel_args``, ``Profile.kernel_args``; ``fixed``: a
+    ``surf``, ``prof``: the surface's and the profile's ``kernel_args``; ``fixed``: a
     ``FixedStep`` tuple, used with the eighth-order tableau of Dormand and Prince that
     scipy's DOP853 uses, without its error control. Returns (s_OB, kappa_eps, kappa_v,
     status); status is one of the WRAP_* codes.
     """
     st = FixedStep(*fixed)
     A, B, C = st.A, st.B, st.C
-    length = prof[3] * (1.0 + eps)  # l = l0 (1 + eps)
+    length = ProfileArgs(*prof).l0 * (1.0 + eps)  # l = l0 (1 + eps)
     h = (sigma_b - sigma_a) / n
     m = B.shape[0]
     ks = np.empty(m)
@@ -134,12 +145,12 @@ def erk_wrap(surf, prof, fixed, sigma_a, sigma_b, s_oa, eps, n):
             for q in range(j):
                 ss += h * A[j, q] * ks[q]
                 zz += h * A[j, q] * kz[q]
-            r = _rhs(surf, prof, eps, sg + C[j] * h, ss, zz)
-            if r[3] <= st.min_den:
+            ds, dz, dv, den = _rhs(surf, prof, eps, sg + C[j] * h, ss, zz)
+            if den <= st.min_den:
                 return s, z, v, WRAP_BAD_DENOMINATOR
-            ks[j] = r[0]
-            kz[j] = r[1]
-            kv[j] = r[2]
+            ks[j] = ds
+            kz[j] = dz
+            kv[j] = dv
         for j in range(m):
             s += h * B[j] * ks[j]
             z += h * B[j] * kz[j]

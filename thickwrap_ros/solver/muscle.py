@@ -58,9 +58,11 @@ moment arm (``Pose.dlength_dp``, Eq. 6.45), where l is the centerline length.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass, fields
 import math
 from typing import NamedTuple
+
+from .jit import jit
 
 #: (b1i, b2i, b3i, b4i), i = 1..3 (De Groote et al. 2016)
 FL_COEFFS = (
@@ -74,22 +76,27 @@ PASSIVE_KPE = 4.0
 PASSIVE_E0 = 0.6
 
 
-def active_force_length(l_norm: float) -> float:
-    """f_L(l~): normalised active force at normalised fibre length."""
+@jit
+def active_force_length(l_norm):
+    """f_L(l~): normalised active force at normalised fibre length (three Gaussians)."""
     out = 0.0
     for b1, b2, b3, b4 in FL_COEFFS:
-        out += b1 * math.exp(-0.5 * (l_norm - b2) ** 2 / (b3 + b4 * l_norm) ** 2)
+        d = l_norm - b2
+        w = b3 + b4 * l_norm
+        out += b1 * math.exp(-0.5 * (d * d) / (w * w))
     return out
 
 
-def force_velocity(v_norm: float) -> float:
+@jit
+def force_velocity(v_norm):
     """f_V(v~), v~ = fibre velocity/(v_max l_opt), positive when lengthening; >= 0."""
     d1, d2, d3, d4 = FV_COEFFS
     x = d2 * v_norm + d3
     return max(0.0, d1 * math.log(x + math.sqrt(x * x + 1.0)) + d4)
 
 
-def passive_force_length(l_norm: float) -> float:
+@jit
+def passive_force_length(l_norm):
     """f_PE(l~); zero below the optimal length."""
     if l_norm <= 1.0:
         return 0.0
@@ -124,6 +131,15 @@ class HillParameters:
         if self.pennation_angle >= math.pi / 2:
             raise ValueError('HillParameters.pennation_angle must be < pi/2')
 
+    @property
+    def kernel_args(self) -> tuple:
+        """Return the parameters as a plain tuple of floats in field order (``HillTuple``)."""
+        return tuple(float(v) for v in astuple(self))
+
+
+#: ``HillParameters`` as compiled code takes it: a plain tuple named by this record.
+HillTuple = NamedTuple('HillTuple', [(f.name, float) for f in fields(HillParameters)])
+
 
 class MuscleForce(NamedTuple):
     force: float  # along the tendon [N]
@@ -135,13 +151,19 @@ class MuscleForce(NamedTuple):
     cos_pennation: float
 
 
-def muscle_force(
-    activation: float, length: float, length_rate: float, p: HillParameters
-) -> MuscleForce:
-    """Force of a rigid-tendon Hill muscle at muscle-tendon length and rate (SI)."""
+@jit
+def hill_force(activation, length, length_rate, hill):
+    """
+    Return the fields of ``MuscleForce`` of a rigid-tendon Hill muscle (SI), as a tuple.
+
+    ``hill``: ``HillParameters.kernel_args``. The fibre, at pennation phi with constant
+    width l_M sin(phi) = l_opt sin(phi_opt), spans l_MT - l_TS along the tendon;
+    F = F_max (a f_L f_V + f_PE) cos(phi); slack (l_MT <= l_TS) gives zero force.
+    """
+    p = HillTuple(*hill)
     along = length - p.tendon_slack_length
     if along <= 0.0:
-        return MuscleForce(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # slack
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0
     width = p.optimal_fiber_length * math.sin(p.pennation_angle)
     l_m = math.hypot(width, along)
     cos_phi = along / l_m
@@ -149,11 +171,32 @@ def muscle_force(
     l_norm = l_m / p.optimal_fiber_length
     v_norm = v_m / (p.max_contraction_velocity * p.optimal_fiber_length)
     a = min(1.0, max(0.0, activation))
-    active = (
-        p.max_isometric_force * a * active_force_length(l_norm) * force_velocity(v_norm) * cos_phi
-    )
-    passive = p.max_isometric_force * passive_force_length(l_norm) * cos_phi
-    return MuscleForce(active + passive, active, passive, l_m, l_norm, v_norm, cos_phi)
+    f_max = p.max_isometric_force
+    active = f_max * a * active_force_length(l_norm) * force_velocity(v_norm) * cos_phi
+    passive = f_max * passive_force_length(l_norm) * cos_phi
+    return active + passive, active, passive, l_m, l_norm, v_norm, cos_phi
+
+
+def muscle_force(
+    activation: float, length: float, length_rate: float, p: HillParameters
+) -> MuscleForce:
+    """Force of a rigid-tendon Hill muscle at muscle-tendon length and rate (SI)."""
+    return MuscleForce(*hill_force(float(activation), float(length), float(length_rate),
+                                   p.kernel_args))
+
+
+@jit
+def activation_step(a, excitation, dt, tau_act, tau_deact):
+    """
+    Return the activation after dt [s] of an excitation held over the step (exact).
+
+    da/dt = (u - a)/tau, tau = tau_act while u > a, else tau_deact; u is clamped to [0, 1].
+    """
+    u = min(1.0, max(0.0, excitation))
+    if dt > 0.0:
+        tau = tau_act if u > a else tau_deact
+        return u + (a - u) * math.exp(-dt / tau)
+    return a
 
 
 class Activation:
@@ -164,12 +207,7 @@ class Activation:
         self.a = float(a0)
 
     def step(self, excitation: float, dt: float) -> float:
-        u = min(1.0, max(0.0, excitation))
-        if dt > 0.0:
-            tau = (
-                self.p.activation_time_constant
-                if u > self.a
-                else self.p.deactivation_time_constant
-            )
-            self.a = u + (self.a - u) * math.exp(-dt / tau)
+        p = self.p
+        self.a = activation_step(self.a, float(excitation), float(dt),
+                                 p.activation_time_constant, p.deactivation_time_constant)
         return self.a

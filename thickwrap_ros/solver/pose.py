@@ -20,8 +20,9 @@ import numpy as np
 
 from . import constraints, fast, kernel, wrap
 from .drives import HumerusDrive
-from .surface import Surface
-from .thickness import Profile
+from .jit import jit
+from .surface import Frame, Surface
+from .thickness import Profile, ProfilePoint
 
 #: Newton stops when max|g| <= NEWTON_TOL * l0.
 NEWTON_TOL = 1e-12
@@ -38,6 +39,69 @@ class SolveError(RuntimeError):
     """The constraints could not be satisfied at this pose."""
 
 
+def damped_newton(evaluate, z, ev, tol: float, cap: int, retract=None, solve=None,
+                  norm_of=None):
+    """
+    Run Newton's method on g(z) = 0 (Eq. 6.44) from z and its evaluation ev.
+
+    ``evaluate(z, current)`` returns the evaluation (with ``g`` and ``G_z``) at z, given the
+    current one; ``retract(evaluation, z)``, when given, maps z after each step back onto its
+    chart; ``solve(A, b)`` and ``norm_of(g)`` default to the planar 4 x 4 system's. A step is
+    halved while max|g| does not decrease, and taken once the factor falls below
+    MIN_DAMPING. Returns (z, evaluation, iterations); raises SolveError when max|g|
+    stays above ``tol`` after ``cap`` iterations or a step leaves the model's domain.
+    """
+    solve, norm_of = solve or _solve, norm_of or _norm
+    norm = norm_of(ev.g)
+    for it in range(1, cap + 1):
+        if norm <= tol:
+            return z, ev, it - 1
+        dz = solve(ev.G_z, -ev.g)
+        step = 1.0
+        while True:
+            zt = z + step * dz
+            try:
+                evt = evaluate(zt, ev)
+                nt = norm_of(evt.g)
+            except (ArithmeticError, ValueError):
+                nt = math.inf
+            if nt < norm or step < MIN_DAMPING:
+                break
+            step *= 0.5
+        if not math.isfinite(nt):
+            raise SolveError('Newton step left the domain of the model')
+        z, ev, norm = (retract(evt, zt) if retract else zt), evt, nt
+    if norm <= tol:
+        return z, ev, cap
+    raise SolveError(f'Newton did not converge: max|g| = {norm:.3e} after {cap} iterations')
+
+
+def follow_thickness(solve_at, z):
+    """
+    Solve the thin string from z, then follow the thickness up, b -> t b, t: 0 -> 1.
+
+    ``solve_at(z, evaluation, t)`` runs Newton from z (and the last evaluation, None at
+    first) on the profile scaled by t, returning (z, evaluation, iterations). A failed step
+    is halved, down to MIN_CONTINUATION_STEP; a taken one doubles. Returns (z, evaluation,
+    the iterations of all steps).
+    """
+    z, ev, total = solve_at(z, None, 0.0)
+    t, step = 0.0, 1.0 / CONTINUATION_STEPS
+    while t < 1.0:
+        t_next = min(1.0, t + step)
+        try:
+            z_next, ev_next, its = solve_at(z, ev, t_next)
+        except SolveError:
+            step *= 0.5
+            if step < MIN_CONTINUATION_STEP:
+                raise
+            continue
+        total += its
+        z, ev, t = z_next, ev_next, t_next
+        step = min(2.0 * step, 1.0)
+    return z, ev, total
+
+
 def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Solve A x = b for the 4 x 4 constraint Jacobian (``kernel.solve_small``)."""
     try:
@@ -51,6 +115,35 @@ def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _norm(g: np.ndarray) -> float:
     return max(abs(float(g[0])), abs(float(g[1])), abs(float(g[2])), abs(float(g[3])))
+
+
+@jit
+def wrap_angle_of(fa, fb, sigma_a, sigma_b):
+    """
+    Return phi_B - phi_A, the rotation of the surface normal from A to B [rad].
+
+    The angle between the normals at A and B (frames ``surface.Frame``), taken on the branch
+    nearest to the wrapped arc sigma_B - sigma_A, so that it counts whole turns.
+    """
+    a, b = Frame(*fa), Frame(*fb)
+    d = math.atan2(a.nx * b.ny - a.ny * b.nx, a.nx * b.nx + a.ny * b.ny)
+    two_pi = 2.0 * math.pi
+    return d + two_pi * round(((sigma_b - sigma_a) - d) / two_pi)
+
+
+@jit
+def free_line(fb, pb):
+    """
+    Return (e_CB, r_B): the free line's direction B -> I and the centerline point B.
+
+    e_CB = cos(alpha) t + sin(alpha) n and r_B = x_Q + b (cos(alpha) n - sin(alpha) t) at B
+    (Eq. 3.27 with the frame ``fb`` and the profile point ``pb`` of B).
+    """
+    f, p = Frame(*fb), ProfilePoint(*pb)
+    e = (p.cos_a * f.tx + p.sin_a * f.nx, p.cos_a * f.ty + p.sin_a * f.ny)
+    r_b = (f.x + p.b * (p.cos_a * f.nx - p.sin_a * f.tx),
+           f.y + p.b * (p.cos_a * f.ny - p.sin_a * f.ty))
+    return e, r_b
 
 
 @dataclass(frozen=True)
@@ -75,6 +168,8 @@ class Pose:
     e_cb: tuple  # unit direction of the free line B -> I
     r_b: tuple  # centerline point B
     in_contact: bool = True
+    #: the free strand's gap, or a lower bound of it (``contact.straight_of``); 0 wrapped
+    clearance: float = 0.0
 
     @property
     def z(self) -> np.ndarray:
@@ -101,7 +196,7 @@ class Model:
     drive: object
     tol: float = NEWTON_TOL
     max_iter: int = NEWTON_MAX_ITER
-    integrator: str = wrap.AUTO  # inner integration: 'auto', 'fast' or 'reference'
+    integrator: str = wrap.AUTO  # inner integration: 'auto', 'lean', 'fast' or 'reference'
 
     # ------------------------------------------------------------------ Newton
     @property
@@ -109,12 +204,25 @@ class Model:
         """
         Tell whether ``newton`` runs as one compiled call (``fast.newton``).
 
-        That is the fast path on an ellipse with the humerus drive.
+        That is the lean or the fast path (``shapes.COMPILED``) with the humerus drive.
         """
         return (
             isinstance(self.drive, HumerusDrive)
-            and wrap.choose(self.integrator, self.surface) == wrap.FAST
+            and wrap.choose(self.integrator, self.surface) in wrap.SETTINGS
         )
+
+    @property
+    def lean(self) -> bool:
+        """Tell whether warm updates take the lean one-evaluation step (``warm``)."""
+        return (
+            isinstance(self.drive, HumerusDrive)
+            and wrap.choose(self.integrator, self.surface) == wrap.LEAN
+        )
+
+    @property
+    def fixed_settings(self) -> tuple:
+        """Return the compiled integrator's settings (``wrap.SETTINGS``) of this model."""
+        return wrap.SETTINGS[wrap.choose(self.integrator, self.surface)]
 
     def newton(self, z0, p: float, profile: Profile | None = None, max_iter: int | None = None):
         """Damped Newton on g(z, p) = 0. Returns (z, evaluation, iterations)."""
@@ -130,7 +238,7 @@ class Model:
         cap = max_iter or self.max_iter
         # a fast.NewtonSettings, as the plain tuple the compiled call takes
         settings = (self.tol * prof.l0, cap, wrap.MAX_WRAP_SIGMA, MIN_DAMPING)
-        res = fast.newton(self.surface, prof, self.drive, p, z0, settings)
+        res = fast.newton(self.surface, prof, self.drive, p, z0, settings, self.fixed_settings)
         if res.status != fast.WRAP_OK:
             raise SolveError(fast.failure(res))
         ds = res.drive_state
@@ -148,31 +256,10 @@ class Model:
             ev = constraints.evaluate(self.surface, prof, self.drive, z, p, self.integrator)
         except (ArithmeticError, ValueError) as exc:
             raise SolveError(f'starting point outside the model: {exc}') from exc
-        norm = _norm(ev.g)
-        cap = max_iter or self.max_iter
-        for it in range(1, cap + 1):
-            if norm <= tol:
-                return z, ev, it - 1
-            dz = _solve(ev.G_z, -ev.g)
-            step = 1.0
-            while True:
-                zt = z + step * dz
-                try:
-                    evt = constraints.evaluate(
-                        self.surface, prof, self.drive, zt, p, self.integrator
-                    )
-                    nt = _norm(evt.g)
-                except (ArithmeticError, ValueError):
-                    nt = math.inf
-                if nt < norm or step < MIN_DAMPING:
-                    break
-                step *= 0.5
-            if not math.isfinite(nt):
-                raise SolveError('Newton step left the domain of the model')
-            z, ev, norm = zt, evt, nt
-        if norm <= tol:
-            return z, ev, cap
-        raise SolveError(f'Newton did not converge: max|g| = {norm:.3e} after {cap} iterations')
+        return damped_newton(
+            lambda zt, _: constraints.evaluate(self.surface, prof, self.drive, zt, p,
+                                               self.integrator),
+            z, ev, tol, max_iter or self.max_iter)
 
     # --------------------------------------------------------------- cold solve
     def thin_guess(self, p: float, q_guess: float | None = None) -> np.ndarray:
@@ -211,23 +298,9 @@ class Model:
 
     def cold(self, p: float, q_guess: float | None = None):
         """Solve from nothing: thin string, then continuation of the thickness."""
-        z = self.thin_guess(p, q_guess)
-        t, step = 0.0, 1.0 / CONTINUATION_STEPS
-        z, ev, its = self.newton(z, p, self.profile.scaled(0.0))
-        total = its
-        while t < 1.0:
-            t_next = min(1.0, t + step)
-            try:
-                z_next, ev, its = self.newton(z, p, self.profile.scaled(t_next))
-            except SolveError:
-                step *= 0.5
-                if step < MIN_CONTINUATION_STEP:
-                    raise
-                continue
-            total += its
-            z, t = z_next, t_next
-            step = min(2.0 * step, 1.0)
-        return z, ev, total
+        return follow_thickness(
+            lambda z, _, t: self.newton(z, p, self.profile.scaled(t)), self.thin_guess(p, q_guess)
+        )
 
     # ----------------------------------------------------------------- results
     def solve(self, p: float, guess=None) -> Pose:
@@ -243,15 +316,9 @@ class Model:
         ds = ev.drive_state
         deps = ds.deps_dp + ds.deps_dq * dz[3]
         s_oa, sa, sb, q = (float(v) for v in z)
-        fa, fb = ev.wrap.frame_a, ev.wrap.frame_b
-        d = math.atan2(fa.nx * fb.ny - fa.ny * fb.nx, fa.nx * fb.nx + fa.ny * fb.ny)
-        wrap_angle = d + 2.0 * math.pi * round(((sb - sa) - d) / (2.0 * math.pi))
-        pb = ev.wrap.point_b
-        e_cb = (pb.cos_a * fb.tx + pb.sin_a * fb.nx, pb.cos_a * fb.ty + pb.sin_a * fb.ny)
-        r_b = (
-            fb.x + pb.b * (pb.cos_a * fb.nx - pb.sin_a * fb.tx),
-            fb.y + pb.b * (pb.cos_a * fb.ny - pb.sin_a * fb.ty),
-        )
+        fa, fb = tuple(ev.wrap.frame_a), tuple(ev.wrap.frame_b)
+        wrap_angle = wrap_angle_of(fa, fb, sa, sb)
+        e_cb, r_b = free_line(fb, tuple(ev.wrap.point_b))
         return Pose(
             p=float(p),
             s_oa=s_oa,

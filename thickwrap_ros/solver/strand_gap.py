@@ -1,11 +1,11 @@
 """
-The gap of a free straight strand over an ellipse, in one compiled call.
+The gap of a free straight strand over the surface, in one compiled call.
 
 ``contact.gap`` asks, for a muscle that clears the surface, how close its inner boundary
 r(s) - b(s) e_perp comes to the surface: the smallest signed distance over s in [0, l],
 where it is reached, and the surface point there. It samples ``samples`` points along the
 strand and refines the smallest with a bounded Brent search. Each distance is a Newton
-solve for the closest point of the ellipse (``surface.ellipse_closest``), and b(s) is the
+solve for the closest surface point (``shapes.closest``), and b(s) is the
 stretched profile (``thickness.profile_point``), so one gap takes about 90 closest-point
 solves.
 
@@ -24,8 +24,8 @@ import math
 
 import numpy as np
 
+from . import shapes
 from .jit import jit
-from .surface import ellipse_closest
 from .thickness import profile_point
 
 #: scipy's sqrt(machine epsilon) and golden section of ``_minimize_scalar_bounded``.
@@ -38,7 +38,7 @@ BRENT_MAX_EVALS = 500
 @jit
 def _boundary_distance(surf, prof, o, e, p, eps, s):
     b = profile_point(prof, s, eps)[0]
-    return ellipse_closest(surf, o[0] + s * e[0] - b * p[0], o[1] + s * e[1] - b * p[1])
+    return shapes.closest(surf, o[0] + s * e[0] - b * p[0], o[1] + s * e[1] - b * p[1])
 
 
 @jit
@@ -46,7 +46,7 @@ def strand_gap(surf, prof, o, i, eps, samples, xatol_rel):
     """
     Return (gap, s at closest approach, sigma there) of the straight strand O -> I.
 
-    ``surf`` and ``prof`` are ``Ellipse.kernel_args`` and ``Profile.kernel_args``; the
+    ``surf`` and ``prof`` are the surface's and the profile's ``kernel_args``; the
     closest approach is refined to ``xatol_rel`` times the strand length.
     """
     length = math.hypot(i[0] - o[0], i[1] - o[1])

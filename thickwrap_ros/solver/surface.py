@@ -18,7 +18,16 @@ from functools import cached_property
 import math
 from typing import NamedTuple
 
+import numpy as np
+
 from .jit import jit
+
+#: Kinds of the compiled surface bundle ``kernel_args`` = (kind, ellipse axes, outline
+#: series), dispatched on in one place (``shapes.py``); the fields of the other kind are
+#: placeholders of the same types, so that every kernel compiles once for both.
+ELLIPSE, OUTLINE = 0, 1
+NO_AXES = (1.0, 1.0)
+NO_OUTLINE = (np.zeros((2, 4)), np.zeros((1, 2)))
 
 #: Newton iterations of ``Ellipse.closest``, and the sigma step [rad] below which it stops.
 CLOSEST_MAX_ITER = 50
@@ -41,16 +50,20 @@ class Frame(NamedTuple):
 
 
 # ---- the compiled twin of ``Ellipse``: plain tuples in, plain tuples out, so numba can
-# compile them and compiled callers pay nothing. ``surf`` is ``Ellipse.kernel_args``; a
+# compile them and compiled callers pay nothing. ``surf`` is ``Ellipse.axes``; a
 # compiled caller names the fields of a returned frame with ``Frame(*fr)``.
 
 
 @jit
 def ellipse_frame(surf, sigma):
     """Return the fields of ``Frame`` (a plain tuple, same order) on the ellipse surf at sigma."""
+    return ellipse_frame_cs(surf, math.cos(sigma), math.sin(sigma))
+
+
+@jit
+def ellipse_frame_cs(surf, c, s):
+    """``ellipse_frame`` from c = cos(sigma) and s = sin(sigma) (Eq. 3.10, 3.24, 3.25, 3.59)."""
     a1, a2 = surf
-    c = math.cos(sigma)
-    s = math.sin(sigma)
     lam2 = a1 * a1 * s * s + a2 * a2 * c * c
     lam = math.sqrt(lam2)
     ab = a1 * a2
@@ -118,6 +131,10 @@ class Surface:
         """Tell whether the straight segment p-q clears the surface (does not meet it)."""
         raise NotImplementedError
 
+    def curve(self, n: int = 181):
+        """Return the closed curve at n equal steps of sigma over [0, 2 pi], (n, 2) [m]."""
+        return np.array([self.frame(s)[:2] for s in np.linspace(0.0, 2.0 * math.pi, n)])
+
     def tangent_sigma(self, x: float, y: float, leaving: bool) -> float:  # pragma: no cover
         """
         Coordinate of the tangent point of a line through an outside point.
@@ -156,20 +173,25 @@ class Ellipse(Surface):
                 raise ValueError(f'Ellipse.{name} must be a finite number > 0, got {v!r}')
 
     @cached_property
-    def kernel_args(self) -> tuple:
-        """(a1, a2): the ellipse as the compiled functions take it (``ellipse_frame``)."""
+    def axes(self) -> tuple:
+        """(a1, a2): the ellipse as ``ellipse_frame`` takes it."""
         return (float(self.a1), float(self.a2))
 
+    @cached_property
+    def kernel_args(self) -> tuple:
+        """Return the compiled surface bundle (ELLIPSE, axes, NO_OUTLINE); see ``shapes.py``."""
+        return (ELLIPSE, self.axes, NO_OUTLINE)
+
     def frame(self, sigma: float) -> Frame:
-        return Frame(*ellipse_frame(self.kernel_args, float(sigma)))
+        return Frame(*ellipse_frame(self.axes, float(sigma)))
 
     def contains(self, x: float, y: float) -> bool:
-        return ellipse_contains(self.kernel_args, x, y)
+        return ellipse_contains(self.axes, x, y)
 
     def closest(self, x: float, y: float) -> tuple[float, float]:
         # Newton on f(sigma) = |p - x_Q(sigma)|^2 / 2 (ellipse_closest, compiled: the free
         # strand's gap calls it about 90 times a sample)
-        return ellipse_closest(self.kernel_args, float(x), float(y))
+        return ellipse_closest(self.axes, float(x), float(y))
 
     def segment_clears(self, p, q) -> bool:
         # in the affine image the surface is the unit circle: compare the segment's distance

@@ -63,6 +63,18 @@ class ProfilePoint(NamedTuple):
     a_se: float  # d^2 alpha / ds d eps
 
 
+class ProfileArgs(NamedTuple):
+    """``Profile.kernel_args``: the profile as the compiled functions take it."""
+
+    c0: float
+    c1: float
+    c2: float
+    l0: float  # unstretched centerline length
+    stretch: int  # STRETCH_* code of the stretch model
+    nu: float
+    scale: float  # thickness scale (1; less in a cold solve's continuation)
+
+
 @jit
 def profile_point(prof, s, eps):
     """
@@ -72,7 +84,7 @@ def profile_point(prof, s, eps):
     the module docstring. Compiled, so that the fast path calls it at no cost; a compiled
     caller names the fields with ``ProfilePoint(*p)``.
     """
-    c0, c1, c2, l0, stretch, nu, scale = prof
+    c0, c1, c2, l0, stretch, nu, scale = prof  # ProfileArgs
     k = 1.0 + eps
     u = s / k
     if stretch == STRETCH_POISSON:
@@ -99,6 +111,61 @@ def profile_point(prof, s, eps):
     a_se = bsse / w - 2.0 * bs * bse * bss / (w * w)
     ca = 1.0 / math.sqrt(w)
     return (b, bs, ca, bs * ca, a_s, a_ss, be, a_e, a_se)
+
+
+@jit
+def strain_range_of(prof):
+    """
+    Return the open interval of strains where the profile ``prof`` is defined (g > 0, l > 0).
+
+    The area model's g = (1 + (1 - 2 nu) eps)/(1 + eps) stays > 0 for eps > -1.
+    """
+    stretch, nu = ProfileArgs(*prof).stretch, ProfileArgs(*prof).nu
+    if stretch == STRETCH_POISSON and nu > 0.0:
+        return -1.0, 1.0 / nu
+    return -1.0, math.inf
+
+
+@jit
+def strain_constants(prof, eps):
+    """
+    Return what ``profile_point`` takes from the strain alone, for ``point_at_strain``.
+
+    (c0, c1, c2, g, g', 1/k, 1/k^2, b_ss, b_ss,eps) with k = 1 + eps; b_ss and b_ss,eps do not
+    depend on s for quadratic shapes (module docstring).
+    """
+    c0, c1, c2, l0, stretch, nu, scale = prof  # ProfileArgs
+    k = 1.0 + eps
+    ik = 1.0 / k
+    if stretch == STRETCH_POISSON:
+        g, dg = 1.0 - nu * eps, -nu
+    elif stretch == STRETCH_AREA:
+        g, dg = 1.0 - 2.0 * nu * eps * ik, -2.0 * nu * ik * ik
+    else:
+        g, dg = 1.0, 0.0
+    g *= scale
+    dg *= scale
+    ik2 = ik * ik
+    B2 = 2.0 * c2
+    return (c0, c1, c2, g, dg, ik, ik2, g * B2 * ik2, dg * B2 * ik2 - g * 2.0 * B2 * ik2 * ik)
+
+
+@jit
+def point_at_strain(pc, s):
+    """``profile_point`` at s from the ``strain_constants`` pc of its strain (same fields)."""
+    c0, c1, c2, g, dg, ik, ik2, bss, bsse = pc
+    u = s * ik
+    B = c0 + u * (c1 + u * c2)
+    B1 = c1 + 2.0 * c2 * u
+    bs = g * B1 * ik
+    be = dg * B - g * u * B1 * ik
+    bse = dg * B1 * ik - g * (2.0 * c2 * u + B1) * ik2
+    iw = 1.0 / (1.0 + bs * bs)
+    ca = math.sqrt(iw)
+    return (
+        g * B, bs, ca, bs * ca, bss * iw, -2.0 * bs * bss * bss * iw * iw, be, bse * iw,
+        bsse * iw - 2.0 * bs * bse * bss * iw * iw,
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -152,23 +219,14 @@ class Profile:
 
     def strain_range(self) -> tuple[float, float]:
         """Open interval of strains for which the model is defined (g > 0, l > 0)."""
-        # The area model's g = (1 + (1 - 2 nu) eps)/(1 + eps) stays > 0 for eps > -1.
-        if self.stretch == POISSON and self.nu > 0.0:
-            return -1.0, 1.0 / self.nu
-        return -1.0, math.inf
+        return strain_range_of(self.kernel_args)
 
     @cached_property
     def kernel_args(self) -> tuple:
-        """(c0, c1, c2, l0, stretch code, nu, scale): the profile as ``profile_point`` takes it."""
-        return (
-            self.c0,
-            self.c1,
-            self.c2,
-            self.l0,
-            STRETCH_CODES[self.stretch],
-            self.nu,
-            self.scale,
-        )
+        """Return the profile as ``profile_point`` takes it (``ProfileArgs``' order)."""
+        return tuple(ProfileArgs(
+            self.c0, self.c1, self.c2, self.l0, STRETCH_CODES[self.stretch], self.nu, self.scale,
+        ))
 
     def at(self, s: float, eps: float) -> ProfilePoint:
         """b, alpha and their derivatives at centerline coordinate s, strain eps."""

@@ -14,8 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-from . import contact
-from .drives import HumerusDrive
+import numpy as np
+
+from . import constraints, contact, fast, pose as pose_mod, warm, wrap
+from .drives import DriveState, HumerusDrive
+from .jit import jit
 from .pose import Model, Pose, SolveError
 
 #: Largest angle step [rad] that is still warm-started.
@@ -57,9 +60,19 @@ def line_of_action_moment_arm(pose: Pose, drive: HumerusDrive) -> float:
     equals -dl/dtheta; for a thick, stretching muscle the two differ because the wrap and
     the cross-section change with theta.
     """
-    j = drive.j
-    dx, dy = pose.i[0] - j[0], pose.i[1] - j[1]
-    return drive.rhythm * (dx * pose.e_cb[1] - dy * pose.e_cb[0])
+    return lever(pose.i, drive.j, pose.e_cb, drive.rhythm)
+
+
+@jit
+def lever(i, j, e_cb, rhythm):
+    """Return k (I - J) x e_CB: ``line_of_action_moment_arm`` from plain tuples."""
+    return rhythm * ((i[0] - j[0]) * e_cb[1] - (i[1] - j[1]) * e_cb[0])
+
+
+def warm_settings(model: Model) -> tuple:
+    """Return the ``fast.NewtonSettings`` of a warm correction, as a plain tuple."""
+    return tuple(fast.NewtonSettings(model.tol * model.profile.l0, WARM_MAX_ITER,
+                                     wrap.MAX_WRAP_SIGMA, pose_mod.MIN_DAMPING))
 
 
 class Tracker:
@@ -72,8 +85,7 @@ class Tracker:
         min_angle: float = -math.inf,
         max_angle: float = math.inf,
     ):
-        if not isinstance(model.drive, HumerusDrive):
-            raise TypeError('Tracker needs a model driven by HumerusDrive')
+        self._check_model(model)
         if not min_angle < max_angle:
             raise ValueError(f'min_angle {min_angle!r} must be < max_angle {max_angle!r}')
         self.model = model
@@ -81,6 +93,9 @@ class Tracker:
         self.min_angle = min_angle
         self.max_angle = max_angle
         self.last: Pose | None = None
+        #: (theta, z, dz/dtheta) of the pose before ``last`` when it was wrapped, else None:
+        #: the Hermite predictor's second point (``warm``)
+        self.previous: tuple | None = None
         self.warm_solves = 0
         self.cold_solves = 0
         self.warm_failures = 0
@@ -88,18 +103,43 @@ class Tracker:
 
     def reset(self) -> None:
         self.last = None
+        self.previous = None
+
+    def _warm_lean(self, theta: float, last: Pose) -> Pose:
+        """Update a wrapped pose by ``warm.warm`` (the compiled loop's own step)."""
+        model = self.model
+        have0 = self.previous is not None
+        th0, z0, dz0 = self.previous if have0 else (0.0, np.zeros(4), np.zeros(4))
+        status, its, z, _, g, G_z, G_p, w, ds = warm.warm(
+            model.surface.kernel_args, model.profile.kernel_args, model.fixed_settings,
+            model.drive.kernel_args, float(theta), float(last.p), last.z,
+            last.z_dot_array(), have0, float(th0), z0, dz0, warm_settings(model),
+        )  # fmt: skip
+        if status == warm.WARM_SINGULAR:
+            raise SolveError('singular constraint Jacobian')
+        if status != fast.WRAP_OK:
+            raise SolveError(fast.failure(fast.Newton(status, its, z, g, G_z, G_p,
+                                                      fast.to_wrap(w), DriveState(*ds))))
+        ds = DriveState(*ds)
+        ev = constraints.Evaluation(g, G_z, G_p, fast.to_wrap(w), ds.eps, ds)
+        return model.pose(theta, z, ev, its)
+
+    def _newton_pose(self, theta: float, guess) -> Pose:
+        """Correct ``guess`` by the warm Newton iteration; return its pose."""
+        z, ev, its = self.model.newton(guess, theta, max_iter=WARM_MAX_ITER)
+        return self.model.pose(theta, z, ev, its)
 
     def _warm(self, theta: float, last: Pose) -> Pose:
         model = self.model
-        if not last.in_contact:
-            free, g = contact.straight(model, theta)
+        if not last.in_contact:  # on the lean path the gap is bounded from the last pose
+            free, g = contact.straight(model, theta, last if model.lean else None)
             if g >= -contact.GAP_TOL * model.profile.l0:
                 return free
-            guess = free.z  # touchdown: start from the touching point
+            pose = self._newton_pose(theta, free.z)  # touchdown: from the touching point
+        elif model.lean:
+            pose = self._warm_lean(theta, last)
         else:
-            guess = last.z + (theta - last.p) * last.z_dot_array()
-        z, ev, its = model.newton(guess, theta, max_iter=WARM_MAX_ITER)
-        pose = model.pose(theta, z, ev, its)
+            pose = self._newton_pose(theta, last.z + (theta - last.p) * last.z_dot_array())
         if pose.sigma_b < pose.sigma_a:  # lift-off: the wrap continued to a negative arc
             free, g = contact.straight(model, theta)
             if g >= -contact.GAP_TOL * model.profile.l0:
@@ -107,19 +147,63 @@ class Tracker:
             raise SolveError('negative wrapped arc while the straight muscle cuts in')
         return pose
 
+    # The hooks a tracker over another kind of model (``spatial.tracker3d``) replaces.
+    #: Errors of a pose outside the model: the first is re-raised by a warm solve; each one
+    #: is an OUT_OF_RANGE outcome.
+    out_of_range: tuple = (contact.OutOfRange,)
+
+    @staticmethod
+    def _check_model(model) -> None:
+        if not isinstance(model.drive, HumerusDrive):
+            raise TypeError('Tracker needs a model driven by HumerusDrive')
+
+    def _check(self, theta: float) -> None:
+        contact.check_pose_inputs(self.model, theta)
+
+    def _cold(self, theta: float) -> Pose:
+        return contact.solve(self.model, theta)
+
+    def _locate(self, theta_a: float, theta_b: float) -> float:
+        return contact.locate_transition(self.model, theta_a, theta_b)
+
+    @staticmethod
+    def _angle(pose: Pose) -> float:
+        return pose.p
+
+    def _sample(self, pose: Pose, theta: float, theta_dot, cold: bool, transition) -> Sample:
+        r = -pose.dlength_dp
+        rate = -r * theta_dot if theta_dot is not None and math.isfinite(theta_dot) else 0.0
+        return Sample(pose, theta, r, line_of_action_moment_arm(pose, self.model.drive), rate,
+                      cold, transition)
+
+    @staticmethod
+    def _second_point(last: Pose | None) -> tuple | None:
+        """Return ``previous`` for the next update: the pose before it, when it was wrapped."""
+        if last is None or not last.in_contact:
+            return None
+        return (last.p, last.z, last.z_dot_array())
+
+    @staticmethod
+    def _values(smp: Sample) -> tuple:
+        """Return the values of a sample that must be finite."""
+        p = smp.pose
+        return (p.length, smp.length_rate, smp.moment_arm, smp.line_of_action_moment_arm,
+                p.strain, p.wrap_angle, p.residual)
+
+    # ---------------------------------------------------------------- the loop
     def _solve(self, theta: float) -> tuple[Pose, bool]:
         last = self.last
-        contact.check_pose_inputs(self.model, theta)
-        if last is not None and abs(theta - last.p) <= self.max_jump:
+        self._check(theta)
+        if last is not None and abs(theta - self._angle(last)) <= self.max_jump:
             try:
                 pose = self._warm(theta, last)
                 self.warm_solves += 1
                 return pose, False
-            except contact.OutOfRange:
+            except self.out_of_range[0]:
                 raise
             except (SolveError, ArithmeticError, ValueError):
                 self.warm_failures += 1
-        pose = contact.solve(self.model, theta)
+        pose = self._cold(theta)
         self.cold_solves += 1
         return pose, True
 
@@ -132,22 +216,13 @@ class Tracker:
         transition = None
         if last is not None and last.in_contact != pose.in_contact:
             try:
-                transition = contact.locate_transition(self.model, last.p, theta)
+                transition = self._locate(self._angle(last), theta)
                 self.transitions.append(transition)
             except (ValueError, SolveError, ArithmeticError):
                 transition = None
         self.last = pose
-        r = -pose.dlength_dp
-        rate = -r * theta_dot if theta_dot is not None and math.isfinite(theta_dot) else 0.0
-        return Sample(
-            pose,
-            theta,
-            r,
-            line_of_action_moment_arm(pose, self.model.drive),
-            rate,
-            cold,
-            transition,
-        )
+        self.previous = self._second_point(last)
+        return self._sample(pose, theta, theta_dot, cold, transition)
 
     def try_update(self, theta: float, theta_dot: float | None = None) -> Outcome:
         """``update`` that never raises: every failure comes back as an explicit status."""
@@ -168,26 +243,17 @@ class Tracker:
             )
         try:
             smp = self.update(theta, theta_dot)
-        except contact.OutOfRange as exc:
+        except self.out_of_range as exc:
             self.reset()
             return Outcome(OUT_OF_RANGE, str(exc), None)
         except (SolveError, ArithmeticError, ValueError, ZeroDivisionError, OverflowError) as exc:
             self.reset()
             return Outcome(SOLVER_FAILED, f'no solution at {theta:.4f} rad: {exc}', None)
-        p = smp.pose
-        values = (
-            p.length,
-            smp.length_rate,
-            smp.moment_arm,
-            smp.line_of_action_moment_arm,
-            p.strain,
-            p.wrap_angle,
-            p.residual,
-        )
-        if not all(math.isfinite(v) for v in values):
+        if not all(math.isfinite(v) for v in self._values(smp)):
             self.reset()
             return Outcome(SOLVER_FAILED, 'solver returned a non-finite value', None)
-        if p.residual > RESIDUAL_LIMIT * self.model.profile.l0:
+        residual = smp.pose.residual
+        if residual > RESIDUAL_LIMIT * self.model.profile.l0:
             self.reset()
-            return Outcome(SOLVER_FAILED, f'residual {p.residual:.3g} above the limit', None)
+            return Outcome(SOLVER_FAILED, f'residual {residual:.3g} above the limit', None)
         return Outcome(OK, '', smp)

@@ -30,8 +30,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.integrate._ivp import dop853_coefficients as _dop853
 
-from . import kernel
-from .surface import Ellipse, Surface
+from . import kernel, lean, shapes
+from .surface import Surface
 from .thickness import Profile
 
 #: Relative and absolute tolerances of the inner integration (absolute in units of l0).
@@ -50,32 +50,47 @@ FIXED_MAX_STEP = 0.1
 _A = np.ascontiguousarray(_dop853.A[: _dop853.N_STAGES, : _dop853.N_STAGES])
 _B = np.ascontiguousarray(_dop853.B)
 _C = np.ascontiguousarray(_dop853.C[: _dop853.N_STAGES])
-#: The fixed-step settings the compiled kernels take, a plain tuple in the order of
-#: ``kernel.FixedStep`` (max step, smallest denominator, A, B, C).
-FIXED_SETTINGS = tuple(kernel.FixedStep(FIXED_MAX_STEP, MIN_DENOMINATOR, _A, _B, _C))
+#: Largest step [rad of sigma] of the lean path (``lean.lean_wrap``, the same tableau); its
+#: error against the reference is measured in the tests (docs/performance.md).
+LEAN_MAX_STEP = 0.15
+#: The fixed-step settings the compiled kernels take, plain tuples in the order of
+#: ``kernel.FixedStep`` (max step, smallest denominator, A, B, C, lean): the generic tableau
+#: loop of ``kernel.erk_wrap`` ('fast') and the straight-line stages of ``lean.lean_wrap``.
+FIXED_SETTINGS = tuple(kernel.FixedStep(FIXED_MAX_STEP, MIN_DENOMINATOR, _A, _B, _C, False))
+LEAN_SETTINGS = tuple(kernel.FixedStep(LEAN_MAX_STEP, MIN_DENOMINATOR, _A, _B, _C, True))
 
-REFERENCE, FAST, AUTO = 'reference', 'fast', 'auto'
+REFERENCE, FAST, LEAN, AUTO = 'reference', 'fast', 'lean', 'auto'
+#: The fixed-step settings of each compiled integrator.
+SETTINGS = {FAST: FIXED_SETTINGS, LEAN: LEAN_SETTINGS}
 
 
 def choose(method: str, surface: Surface) -> str:
-    """Resolve 'auto': the compiled fixed-step kernel for an ellipse when numba is there."""
+    """Resolve 'auto': the lean compiled kernel when numba is there (``shapes.COMPILED``)."""
     if method == AUTO:
-        return FAST if kernel.JIT and isinstance(surface, Ellipse) else REFERENCE
-    if method == FAST and not isinstance(surface, Ellipse):
-        raise ValueError('the fast inner integration supports the Ellipse surface only')
-    if method not in (FAST, REFERENCE):
-        raise ValueError(f'unknown integrator {method!r}; use auto, fast or reference')
+        return LEAN if kernel.JIT and shapes.compiled(surface) else REFERENCE
+    if method in SETTINGS and not shapes.compiled(surface):
+        raise ValueError(f'the {method} inner integration supports the Ellipse and Outline '
+                         'surfaces only')
+    if method not in (FAST, LEAN, REFERENCE):
+        raise ValueError(f'unknown integrator {method!r}; use auto, lean, fast or reference')
     return method
 
 
-def fixed_steps(surface: Ellipse, profile: Profile, sigma_a, sigma_b, s_oa, eps, n=None):
-    """(s_OB, kappa_eps, kappa_v) by ``kernel.erk_wrap`` in n steps (default: FIXED_MAX_STEP)."""
+def fixed_steps(surface: Surface, profile: Profile, sigma_a, sigma_b, s_oa, eps, n=None,
+                method: str = FAST):
+    """
+    (s_OB, kappa_eps, kappa_v) by the fixed-step kernel of ``method`` ('fast', 'lean').
+
+    n steps; by default those of the method's largest step (``fixed_step_count``).
+    """
+    fixed = SETTINGS[method]
     if n is None:
-        n = fixed_step_count(sigma_a, sigma_b)
-    s, z, kv, status = kernel.erk_wrap(
+        n = fixed_step_count(sigma_a, sigma_b, method)
+    run = lean.lean_wrap if method == LEAN else kernel.erk_wrap
+    s, z, kv, status = run(
         surface.kernel_args,
         profile.kernel_args,
-        FIXED_SETTINGS,
+        fixed,
         float(sigma_a),
         float(sigma_b),
         float(s_oa),
@@ -87,32 +102,26 @@ def fixed_steps(surface: Ellipse, profile: Profile, sigma_a, sigma_b, s_oa, eps,
     return s, z, kv
 
 
-def fixed_step_count(sigma_a, sigma_b) -> int:
-    """Count the steps of at most FIXED_MAX_STEP from sigma_A to sigma_B (at least one)."""
-    return max(1, math.ceil(abs(sigma_b - sigma_a) / FIXED_MAX_STEP))
+def fixed_step_count(sigma_a, sigma_b, method: str = FAST) -> int:
+    """Count the steps of at most the method's largest step from sigma_A to sigma_B (>= 1)."""
+    max_step = kernel.FixedStep(*SETTINGS[method]).max_step
+    return max(1, math.ceil(abs(sigma_b - sigma_a) / max_step))
 
 
-class Rates(NamedTuple):
-    f: float  # ds/dsigma (Eq. 6.48)
-    f_s: float  # partial f / partial s at fixed eps
-    f_e: float  # partial f / partial eps at fixed s
-    h: float  # d kappa_v / d sigma (Eq. 6.49)
-    dsdphi: float  # ds/dphi (Eq. 6.43)
-
-
-def rates(surface: Surface, profile: Profile, sigma: float, s: float, eps: float) -> Rates:
+def rates(surface: Surface, profile: Profile, sigma: float, s: float,
+          eps: float) -> kernel.Rates:
     """Right-hand side of Eq. (6.47) and its partial derivatives at one point."""
     return _rates_at(surface.frame(sigma), profile.at(s, eps), s)
 
 
-def _rates_at(fr, p, s) -> Rates:
+def _rates_at(fr, p, s) -> kernel.Rates:
     r = kernel.Rates(*kernel.rates_from(tuple(fr), tuple(p)))
     if not r.den > MIN_DENOMINATOR:
         raise ArithmeticError(
             f'1 + b dalpha/ds = {r.den:.3g} <= 0 at s = {s:.6g}: the profile '
             'curves faster than the wrap can follow (Eq. 6.48)'
         )
-    return Rates(*r[:5])
+    return r
 
 
 class Wrap(NamedTuple):
@@ -168,7 +177,8 @@ def integrate(
     Integrate Eq. (6.47) from sigma_A to sigma_B with the initial values of Eq. (6.50).
 
     ``method``: 'reference' (scipy DOP853, rtol INNER_RTOL), 'fast' (compiled fixed-step
-    eighth-order Runge-Kutta) or 'auto'. ``max_wrap`` bounds sigma_B - sigma_A; a spiral
+    eighth-order Runge-Kutta), 'lean' (the same tableau, straight-line stages, LEAN_MAX_STEP)
+    or 'auto'. ``max_wrap`` bounds sigma_B - sigma_A; a spiral
     (section 3.2.3) may pass it.
     """
     check_arc(sigma_a, sigma_b, max_wrap)
@@ -176,8 +186,10 @@ def integrate(
     ra = _rates_at(fa, pa, s_oa)
     if sigma_b == sigma_a:
         return Wrap(s_oa, 0.0, 0.0, 1.0, ra.f, ra.f, fa, pa, fa, pa)
-    if choose(method, surface) == FAST:
-        s_ob, kappa_eps, kappa_v = fixed_steps(surface, profile, sigma_a, sigma_b, s_oa, eps)
+    method = choose(method, surface)
+    if method in SETTINGS:
+        s_ob, kappa_eps, kappa_v = fixed_steps(surface, profile, sigma_a, sigma_b, s_oa, eps,
+                                               method=method)
     else:
         s_ob, kappa_eps, kappa_v = _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps)[:, -1]
     s_ob, kappa_eps, kappa_v = float(s_ob), float(kappa_eps), float(kappa_v)
@@ -205,21 +217,39 @@ def s_along(
     sig = np.linspace(sigma_a, sigma_b, n)
     if sigma_b == sigma_a:
         return np.full(n, float(s_oa))
-    if choose(method, surface) == FAST:
+    method = choose(method, surface)
+    if method in SETTINGS:
         out = [float(s_oa)]
-        steps = max(1, math.ceil(abs(sigma_b - sigma_a) / FIXED_MAX_STEP / (n - 1)))
+        steps = max(1, math.ceil(fixed_step_count(sigma_a, sigma_b, method) / (n - 1)))
         for k in range(n - 1):
-            out.append(fixed_steps(surface, profile, sig[k], sig[k + 1], out[-1], eps, steps)[0])
+            out.append(fixed_steps(surface, profile, sig[k], sig[k + 1], out[-1], eps, steps,
+                                   method)[0])
         return np.array(out)
     return _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps, sig)[0]
 
 
 def _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps, t_eval=None) -> np.ndarray:
     """Integrate the reference path: scipy DOP853 on (s, kappa_eps, kappa_v); y is (3, n)."""
-    length = profile.l0 * (1.0 + eps)
-    calls = [0]
 
     def rhs(sigma, y):
+        r = rates(surface, profile, sigma, y[0], eps)
+        return (r.f, r.f_s * y[1] + r.f_e, r.h)
+
+    return reference_ivp(rhs, (sigma_a, sigma_b), (s_oa, 0.0, 0.0), profile.l0 * (1.0 + eps),
+                         profile.l0, t_eval)
+
+
+def reference_ivp(rhs, span, y0, length: float, l0: float, t_eval=None) -> np.ndarray:
+    """
+    Integrate y' = rhs(sigma, y) over ``span`` with scipy's DOP853 (the reference path).
+
+    y[0] is the wrapped centerline coordinate s, which must stay on the muscle [0, length]
+    (Eq. 6.47); the integration is refused past MAX_RHS_CALLS evaluations. Returns y (m, n)
+    at the solver's steps, or at ``t_eval``.
+    """
+    calls = [0]
+
+    def guarded(sigma, y):
         calls[0] += 1
         if calls[0] > MAX_RHS_CALLS:
             raise ArithmeticError('inner integration needs too many steps')
@@ -227,18 +257,10 @@ def _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps, t_eval=None) -> np
             raise ArithmeticError(
                 f'wrapped centerline s = {y[0]:.6g} leaves the muscle [0, {length:.6g}]'
             )
-        r = rates(surface, profile, sigma, y[0], eps)
-        return (r.f, r.f_s * y[1] + r.f_e, r.h)
+        return rhs(sigma, y)
 
-    out = solve_ivp(
-        rhs,
-        (sigma_a, sigma_b),
-        (s_oa, 0.0, 0.0),
-        method='DOP853',
-        rtol=INNER_RTOL,
-        atol=INNER_ATOL * profile.l0,
-        t_eval=t_eval,
-    )
+    out = solve_ivp(guarded, span, y0, method='DOP853', rtol=INNER_RTOL, atol=INNER_ATOL * l0,
+                    t_eval=t_eval)
     if out.status != 0:
         raise ArithmeticError(f'inner integration failed: {out.message}')
     return out.y

@@ -1,0 +1,83 @@
+"""SampleReader over real rclpy: every message once, on its own thread, beside an executor."""
+
+import threading
+import time
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import Float64
+
+from thickwrap_ros.ros.sample_reader import SampleReader
+
+pytestmark = pytest.mark.dds  # every test here starts a ROS node
+
+
+def test_reader_takes_every_message_once_and_survives_a_failing_callback():
+    rclpy.init()
+    try:
+        node = rclpy.create_node('sample_reader_test')
+        peer = rclpy.create_node('sample_reader_peer')
+        got, threads = [], set()
+
+        def callback(msg):
+            threads.add(threading.current_thread().name)
+            got.append(msg.data)
+            if msg.data == 3.0:
+                raise RuntimeError('a bad message')  # logged; the reader goes on
+
+        reader = SampleReader(node, Float64, '/sample_reader_test', callback, 100)
+        pub = peer.create_publisher(Float64, '/sample_reader_test', 100)
+        ex = (
+            SingleThreadedExecutor()
+        )  # also spins the node: it must not serve the reader's subscription
+        ex.add_node(node)
+        ex.add_node(peer)
+        reader.start()
+        end = time.monotonic() + 10.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        time.sleep(0.5)
+        for k in range(1, 51):
+            pub.publish(Float64(data=float(k)))
+        end = time.monotonic() + 10.0
+        while len(got) < 50 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        for _ in range(10):
+            ex.spin_once(timeout_sec=0.02)
+        reader.stop()
+        assert got == [float(k) for k in range(1, 51)]
+        assert threads == {'reader /sample_reader_test'}
+        assert not reader._thread.is_alive()
+        ex.shutdown()
+        node.destroy_node()
+        peer.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+
+
+def test_a_callback_failing_at_shutdown_is_not_reported():
+    rclpy.init()
+    try:
+        node = rclpy.create_node('sample_reader_shutdown_test')
+        errors = []
+
+        class Logger:
+
+            def error(self, text, **kwargs):
+                errors.append(text)
+
+        node.get_logger = Logger
+        reader = SampleReader(node, Float64, '/sample_reader_shutdown', lambda m: None, 10)
+
+        def fails():
+            raise RuntimeError('publisher context is invalid')
+
+        reader._call(fails)  # running: a failing callback is an error worth a log line
+        assert len(errors) == 1 and 'publisher context is invalid' in errors[0]
+        reader.stop()
+        reader._call(fails)  # stopping: publishers fail, as expected
+        assert len(errors) == 1
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

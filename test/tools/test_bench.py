@@ -1,0 +1,42 @@
+"""Smoke run of the benchmark: it runs and its figures are finite (no speed assertions)."""
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.dds  # every test here starts a ROS node
+
+
+def test_bench_smoke_runs_and_is_finite():
+    r = subprocess.run(
+        [sys.executable, '-m', 'thickwrap_ros', 'bench', '--smoke', '--json'],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert r.returncode == 0, r.stderr[-3000:]
+    data = json.loads(r.stdout)
+    for key in (
+        'updates_per_s',
+        'p50_us',
+        'p99_us',
+        'cold_solve_ms',
+        'bead_ratio',
+        'node_answered_fraction',
+        'latency_p50_ms',
+        'latency_p99_ms',
+        'rss_start_mib',
+        'rss_end_mib',
+        'cpu_fraction',
+        'emg.samples_per_s',
+    ):
+        assert math.isfinite(data[key]), key
+    assert data['max_residual'] <= 1e-10
+    assert data['node_answered_fraction'] > 0
+    for key in ('samples_per_s', 'channel_samples_per_s', 'speedup', 'one_hour_1khz_s'):
+        assert math.isfinite(data['process'][key]) and data['process'][key] > 0, key
+    # the smoke run times the warm start only (the cold one compiles for a minute)
+    assert data['startup']['warm_ready_s'] > 0

@@ -1,0 +1,221 @@
+"""
+A subscription served on its own thread, for high-rate input such as a 1 kHz JointState.
+
+rclpy's executors rebuild their wait set in Python and wrap every callback in a task: on a
+small machine that costs about 300 us of CPU per message, four times a thick-wrap solve.
+:class:`SampleReader` serves one subscription with a one-entry wait set, the pattern of
+``rclpy.wait_for_message``, and takes every queued message after each wake-up, so a backlog
+drains at the cost of the callback alone (about 50 us per message on the same machine).
+
+The same thread can also serve a few low-rate entities of the node (``add_subscription``,
+``add_timer``): a timer or a subscription left to the executor wakes the executor's
+thread, whose wait-set rebuild costs milliseconds of interpreter time on such a machine and
+holds the interpreter lock while the samples wait. Served here, they run between samples,
+after every queued sample has been answered, and the node's hot path is one thread. A
+subscription the samples depend on (``before_samples``, the EMG of EMG-driven muscles) is
+instead drained before each sample, so that a sample finds every message of it that came
+before the sample did, however long a backlog of samples takes to drain.
+
+The entities belong to the node (``ros2 node info`` lists them) but sit in a callback
+group that executors serve only the subscriptions' events of (a lost message, an
+incompatible QoS: rare, and no part of the hot path); the node's other entities
+(services, parameter events, clock jumps) stay with the executor.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import traceback
+
+from rclpy.callback_groups import CallbackGroup
+from rclpy.event_handler import EventHandler
+from rclpy.exceptions import InvalidHandle
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+from ..review.threads import name_os_thread
+
+#: Longest wait between checks of the stop flag [s].
+POLL_PERIOD = 0.05
+
+
+class _ServedElsewhere(CallbackGroup):
+    """Callback group whose entities a SampleReader serves; executors take only the events."""
+
+    def can_execute(self, entity) -> bool:
+        return isinstance(entity, EventHandler)
+
+    def beginning_execution(self, entity) -> bool:
+        return isinstance(entity, EventHandler)
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+class SampleReader:
+    """
+    Calls ``callback(msg)`` on a dedicated thread for every message on ``topic``.
+
+    ``start()`` after the node is fully built; ``stop()`` before ``destroy_node()``.
+    An exception in a callback is logged and the reader goes on with the next message.
+    ``add_subscription`` and ``add_timer`` put more entities on the same thread; they may
+    be called before or after ``start()`` (the next wake-up waits on them).
+
+    With ``stale_after_s`` > 0, a message that waited in the queue longer than that (from
+    its DDS receive time to the take) goes to ``on_stale(msg)`` instead of the callback.
+    """
+
+    def __init__(self, node, msg_type, topic: str, callback, qos, event_callbacks=None):
+        self._node = node
+        self._msg_type = msg_type
+        self._callback = callback
+        self.stale_after_s = 0.0
+        self.on_stale = None
+        self._group = _ServedElsewhere()
+        self.subscription = node.create_subscription(
+            msg_type, topic, callback, qos, callback_group=self._group,
+            event_callbacks=event_callbacks,
+        )
+        # (extra subscriptions, timers), replaced as a whole: the thread reads one snapshot
+        self._entities: tuple = ((), ())
+        self._first: frozenset = frozenset()  # subscriptions drained before the samples
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f'reader {topic}', daemon=True)
+
+    def add_subscription(self, msg_type, topic: str, callback, qos,
+                         before_samples: bool = False):
+        """
+        Serve another (low-rate) subscription of the node on this thread; return it.
+
+        ``before_samples``: take every queued message of it before the queued samples.
+        """
+        sub = self._node.create_subscription(
+            msg_type, topic, callback, qos, callback_group=self._group
+        )
+        if before_samples:
+            self._first = self._first | {sub}
+        subs, timers = self._entities
+        self._entities = (subs + (sub,), timers)
+        return sub
+
+    def add_timer(self, period_s: float, callback):
+        """Serve a timer of the node (its clock, so sim time too) on this thread; return it."""
+        tmr = self._node.create_timer(period_s, callback, callback_group=self._group)
+        subs, timers = self._entities
+        self._entities = (subs, timers + (tmr,))
+        return tmr
+
+    def remove_timer(self, tmr) -> None:
+        """Stop serving ``tmr`` and destroy it (once the thread no longer waits on it)."""
+        subs, timers = self._entities
+        self._entities = (subs, tuple(t for t in timers if t is not tmr))
+        self._node.destroy_timer(tmr)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5.0)
+        if self._thread.is_alive():
+            self._node.get_logger().error(
+                f'reader of {self.subscription.topic_name} did not stop within 5 s'
+            )
+
+    def _run(self) -> None:
+        name_os_thread('reader')
+        context = self._node.context
+        handle = self.subscription.handle
+        timeout_ns = int(POLL_PERIOD * 1e9)
+        shape, wait_set = None, None
+        while not self._stop.is_set() and context.ok():
+            entities = self._entities
+            subs, timers = entities
+            try:
+                if entities is not shape:
+                    shape = entities
+                    wait_set = _rclpy.WaitSet(
+                        1 + len(subs), 0, len(timers), 0, 0, 0, context.handle
+                    )
+                if subs or timers:
+                    self._wake_all(wait_set, handle, subs, timers, timeout_ns)
+                    continue
+                with handle:
+                    wait_set.clear_entities()
+                    wait_set.add_subscription(handle)
+                    wait_set.wait(timeout_ns)
+                    self._drain(handle)
+            except InvalidHandle:
+                if entities is not self._entities:
+                    continue  # a timer was removed while the thread waited on it
+                return  # the subscription or the node was destroyed
+            except Exception:  # noqa: BLE001 - rcl errors, expected at shutdown only
+                if not (self._stop.is_set() or not context.ok()):
+                    self._node.get_logger().fatal(
+                        f'reader of {self.subscription.topic_name} stopped:\n'
+                        f'{traceback.format_exc()}'
+                    )
+                return
+
+    def _drain(self, handle, first=()) -> None:
+        """Take and answer every queued sample, each after the queued messages of ``first``."""
+        take, msg_type = handle.take_message, self._msg_type
+        while not self._stop.is_set():
+            for sub in first:
+                self._drain_other(sub)
+            got = take(msg_type, False)
+            if got is None:
+                return
+            limit = self.stale_after_s
+            if limit and time.time_ns() - got[1]['received_timestamp'] > limit * 1e9:
+                self._call(self.on_stale, got[0])
+                continue
+            self._call(self._callback, got[0])
+
+    def _drain_other(self, sub) -> None:
+        """Take and answer every queued message of another subscription."""
+        while not self._stop.is_set():
+            got = sub.handle.take_message(sub.msg_type, False)
+            if got is None:
+                return
+            self._call(sub.callback, got[0])
+
+    def _wake_all(self, wait_set, handle, subs, timers, timeout_ns) -> None:
+        """One wake-up on the samples and the other entities: samples first, then the rest."""
+        handles = [handle] + [s.handle for s in subs] + [t.handle for t in timers]
+        entered = []
+        try:
+            for h in handles:
+                h.__enter__()
+                entered.append(h)
+            wait_set.clear_entities()
+            for h in handles[: 1 + len(subs)]:
+                wait_set.add_subscription(h)
+            for t in timers:
+                wait_set.add_timer(t.handle)
+            wait_set.wait(timeout_ns)
+            first = self._first
+            self._drain(handle, [sub for sub in subs if sub in first])
+            for k, sub in enumerate(subs):
+                if sub not in first and wait_set.is_ready('subscription', 1 + k):
+                    got = sub.handle.take_message(sub.msg_type, False)
+                    if got is not None:
+                        self._call(sub.callback, got[0])
+            for k, tmr in enumerate(timers):
+                if wait_set.is_ready('timer', k) and tmr.handle.is_timer_ready():
+                    tmr.handle.call_timer()
+                    self._call(tmr.callback)
+        finally:
+            for h in reversed(entered):
+                h.__exit__(None, None, None)
+
+    def _call(self, callback, *args) -> None:
+        try:
+            callback(*args)
+        except Exception:  # noqa: BLE001 - one bad message must not stop the stream
+            if self._stop.is_set() or not self._node.context.ok():
+                return  # shutting down: publishers and rcl calls fail, and that is expected
+            self._node.get_logger().error(
+                f'callback failed:\n{traceback.format_exc()}', throttle_duration_sec=5.0
+            )

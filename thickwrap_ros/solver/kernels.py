@@ -1,0 +1,34 @@
+"""
+Which compiled kernels the solver has, and whether numba's disk cache holds them all.
+
+The node asks before its first solve, so that a start that must compile first says so;
+``python -m thickwrap_ros compile`` (``tools.compile``) fills the cache ahead.
+"""
+
+from __future__ import annotations
+
+from . import jit
+
+#: Seconds a full compile took on a 2-core machine with other work running (the node's
+#: "about N s" at a first start).
+COMPILE_ESTIMATE_S = 30.0
+
+
+def load() -> list:
+    """Import every module that defines a kernel; return ``jit.KERNELS``, then complete."""
+    from . import emg, neural_activation, strand_gap, trajectory  # noqa: F401 - their kernels
+
+    return jit.KERNELS
+
+
+def pending() -> list[str]:
+    """Return the kernels numba would have to compile now (empty: the cache is complete)."""
+    if not jit.JIT:
+        return []
+    load()
+    return jit.uncached()
+
+
+def estimate_s() -> float:
+    """Return the expected compile time of the pending kernels [s]."""
+    return COMPILE_ESTIMATE_S * len(pending()) / max(1, len(load()))

@@ -1,0 +1,87 @@
+"""
+Following the joint angle over a 3-D surface: warm-started solves with an explicit status.
+
+Each update predicts the unknowns from the previous pose's velocity level,
+z(theta) ~ z_prev + dz/dtheta (theta - theta_prev) (on a sphere the chart turns by the
+predicted rotation), and corrects with Newton (``solve3d``). It solves cold when there is no
+previous pose, when the step exceeds ``max_jump`` or when the warm correction fails.
+Lift-off is the wrapped solution reaching sigma_B < sigma_A, touchdown the free strand's gap
+falling below zero (``free3d``); both are located by root finding. The loop and its
+statuses are ``solver.tracker.Tracker``'s (``try_update`` never raises); this module gives
+its 3-D hooks.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import free3d
+from .solve3d import Model3D, OutOfRange3, Pose3
+from .surfaces import SurfaceError
+from ..pose import SolveError
+from ..tracker import BAD_INPUT, OK, OUT_OF_RANGE, SOLVER_FAILED  # noqa: F401 - re-exported
+from ..tracker import Sample, Tracker, WARM_MAX_ITER
+
+
+class Tracker3D(Tracker):
+    """Warm-started solves over a stream of joint angles (the loop of ``solver.tracker``)."""
+
+    out_of_range = (OutOfRange3, SurfaceError)  # SurfaceError: e.g. O, I, centre collinear
+
+    @staticmethod
+    def _check_model(model) -> None:
+        if not isinstance(model, Model3D):
+            raise TypeError('Tracker3D needs a Model3D')
+
+    def _warm(self, theta: float, last: Pose3) -> Pose3:
+        model = self.model
+        tol = free3d.GAP_TOL * model.profile.l0
+        if not last.in_contact:
+            free, g = free3d.straight(model, theta)
+            if g >= -tol:
+                return free
+            z, ev, its = model.newton(free.chart, np.array(free.z), theta,
+                                      max_iter=WARM_MAX_ITER)
+        else:
+            z0 = np.array(last.z) + (theta - last.theta) * np.array(last.dz_dtheta)
+            z, ev, its = model.newton(last.chart, z0, theta, max_iter=WARM_MAX_ITER)
+        pose = model.pose(theta, z, ev, its)
+        if pose.sigma_b < pose.sigma_a:
+            free, g = free3d.straight(model, theta)
+            if g >= -tol:
+                return free
+            raise SolveError('negative wrapped arc while the straight strand cuts in')
+        free3d.check_strain(model, pose.strain)
+        return pose
+
+    def _check(self, theta: float) -> None:
+        free3d.check_ends(self.model, theta)
+
+    def _cold(self, theta: float) -> Pose3:
+        return free3d.solve(self.model, theta)
+
+    def _locate(self, theta_a: float, theta_b: float) -> float:
+        return free3d.locate_transition(self.model, theta_a, theta_b)
+
+    @staticmethod
+    def _angle(pose: Pose3) -> float:
+        return pose.theta
+
+    def _sample(self, pose: Pose3, theta: float, theta_dot, cold: bool, transition) -> Sample:
+        known = theta_dot is not None and math.isfinite(theta_dot)
+        rate = pose.length_rate(theta_dot) if known else 0.0
+        return Sample(pose, theta, pose.moment_arm, pose.line_of_action_moment_arm, rate, cold,
+                      transition)
+
+    @staticmethod
+    def _second_point(last: Pose3 | None) -> None:
+        """Return None: the spatial warm step predicts linearly, from ``last`` alone."""
+        return None
+
+    @staticmethod
+    def _values(smp: Sample) -> tuple:
+        p = smp.pose
+        return (p.length, smp.length_rate, smp.moment_arm, smp.line_of_action_moment_arm,
+                p.strain, p.residual)
