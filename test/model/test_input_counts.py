@@ -2,7 +2,7 @@
 
 import random
 
-from thickwrap_ros.model.input_counts import GAP_FACTOR, InputCounts, StampGaps
+from thickwrap_ros.model.input_counts import GAP_FACTOR, InputCounts, RATE_CHANGE_RUN, StampGaps
 
 
 def _feed(stamps):
@@ -30,6 +30,26 @@ def test_random_losses_are_counted_exactly_despite_jitter():
     stamps = [1.0 + 1e-3 * k + rng.uniform(-1e-4, 1e-4) for k in kept]
     g, _ = _feed(stamps)
     assert len(kept) + g.lost == len(sent)
+
+
+def test_dense_losses_do_not_hide_in_the_median():
+    # more than half of the samples lost, in a stream that keeps every third for a while:
+    # the intervals that arrive are mostly gaps, which must not become the median
+    rng = random.Random(5)
+    sent = range(30_000)
+    kept = [k for k in sent if k < 200 or k == sent[-1]
+            or (k % 3 == 0 if 5000 <= k < 6000 else rng.random() > 0.6)]
+    g, _ = _feed([1.0 + 1e-3 * k for k in kept])
+    assert len(kept) + g.lost == len(sent)
+
+
+def test_a_new_rate_is_learned_and_its_first_intervals_are_not_losses():
+    fast = [1.0 + 1e-3 * k for k in range(500)]  # 1 kHz, then 250 Hz on
+    slow = [fast[-1] + 4e-3 * (k + 1) for k in range(500)]
+    late = [slow[-1] + 4e-3 * k for k in (2, 3, 4, 10)]  # then one lost, and five
+    g, missing = _feed(fast + slow + late)
+    assert g.lost == 1 + 5 and g.gaps == 2, (g.lost, g.gaps)
+    assert sum(missing[:500 + RATE_CHANGE_RUN - 1]) > 0  # counted until the run was seen
 
 
 def test_an_interval_just_under_the_factor_is_no_gap():

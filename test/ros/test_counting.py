@@ -2,7 +2,7 @@
 Every input counted, over real DDS.
 
 A burst past the node's queue, a gap in the stamps, and a node that drops the stale
-samples it cannot answer in time.
+samples it cannot answer in time: after a burst, and throttled by a CPU hog.
 
 The node's subscription is best effort, keep-last 1000: a burst of 5,000 messages
 overflows its history, which DDS does not call a loss. The node counts what is missing
@@ -10,6 +10,7 @@ from the gaps between the stamps that arrived, so received + lost is what was se
 """
 
 import math
+import os
 import re
 import signal
 import subprocess
@@ -24,6 +25,7 @@ from support import NODE, THESIS_ARGS
 from thickwrap_msgs.msg import MuscleState
 
 from thickwrap_ros.review.reader import read_rrd
+from thickwrap_ros.tools.bench.lost import Hog
 
 pytestmark = pytest.mark.dds  # every test here starts a ROS node
 
@@ -168,3 +170,50 @@ def test_a_node_behind_drops_the_stale_samples_and_answers_the_newest():
     assert c['received'] == c['answered'] + c['dropped_stale'], c
     assert c['received'] + c['lost'] == feed.sent, c
     assert 'stale samples dropped so far' in out
+
+
+def test_a_node_throttled_by_a_cpu_hog_answers_the_newest_and_counts_the_stale():
+    feed = Feed('-p', "rrd_path:=''", '-p', 'max_sample_age:=0.2')
+    try:
+        feed.send(LEAD_IN, pause=0.01)
+        assert feed.spin_until(lambda: feed.counts().get('answered') == LEAD_IN, 60.0), \
+            feed.counts()
+        # the node on one core at a low priority (nice 10), beside a busy process on that core:
+        # it gets about a tenth of the core, less than a 1 kHz stream needs
+        tasks = [int(t) for t in os.listdir(f'/proc/{feed.proc.pid}/task')]
+        with Hog(1, {0}):
+            for tid in tasks:
+                os.sched_setaffinity(tid, {0})
+                os.setpriority(os.PRIO_PROCESS, tid, 10)
+            for _ in range(4):  # 4 s at 1 kHz
+                feed.send(1000, pause=0.001)
+                rclpy.spin_once(feed.peer, timeout_sec=0.0)
+        for tid in tasks:
+            os.sched_setaffinity(tid, set(range(os.cpu_count())))
+            try:
+                os.setpriority(os.PRIO_PROCESS, tid, 0)
+            except PermissionError:  # only a privileged user may raise a priority again
+                pass
+        behind = feed.settle(feed.sent)
+
+        def answered(k):
+            return any(s.header.stamp.sec * 1000 + s.header.stamp.nanosec // 1_000_000
+                       == 100_000 + k for s in feed.states)
+
+        # once the backlog is gone a fresh sample is answered (one more if the machine
+        # froze the node past the age just then)
+        newest = False
+        for _ in range(10):
+            if answered(feed.k - 1) or feed.spin_until(lambda: answered(feed.k - 1), 2.0):
+                newest = True
+                break
+            feed.send(1)
+        feed.spin_until(lambda: False, 1.5)  # a later report, with the last sample
+        c = feed.counts()
+    finally:
+        out = feed.close()
+    print(f'throttled: counts once settled {behind}; at the end {c}')
+    assert newest, f'the newest sample was not answered: {c}\n{out[-3000:]}'
+    assert behind['dropped_stale'] > 0, behind
+    assert c['received'] == c['answered'] + c['dropped_stale'], c
+    assert c['received'] + c['lost'] == feed.sent, c

@@ -15,7 +15,7 @@ def test_bench_smoke_runs_and_is_finite():
         [sys.executable, '-m', 'thickwrap_ros', 'bench', '--smoke', '--json'],
         capture_output=True,
         text=True,
-        timeout=600,
+        timeout=1200,
     )
     assert r.returncode == 0, r.stderr[-3000:]
     data = json.loads(r.stdout)
@@ -32,10 +32,16 @@ def test_bench_smoke_runs_and_is_finite():
         'rss_end_mib',
         'cpu_fraction',
         'emg.samples_per_s',
+        'crash.max_loss_s',
+        'node.lost_fraction',
+        'node.dropped_stale_fraction',
+        'writer.rss_growth_mib',
     ):
         assert math.isfinite(data[key]), key
     assert data['max_residual'] <= 1e-10
     assert data['node_answered_fraction'] > 0
+    assert data['details']['crash']['runs'][0]['on_disk'] > 0
+    assert data['details']['hog']['runs']['node'][0]['counts']['received'] > 0
     for key in ('samples_per_s', 'channel_samples_per_s', 'speedup', 'one_hour_1khz_s'):
         assert math.isfinite(data['process'][key]) and data['process'][key] > 0, key
     # the smoke run times the warm start only (the cold one compiles for a minute)

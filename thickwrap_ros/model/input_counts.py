@@ -16,7 +16,11 @@ so ``received == answered + skipped + refused + dropped_stale``. Messages that n
 arrived are counted by :class:`StampGaps` from the stamps of those that did (``lost``,
 ``gaps``, ``longest``):
 an interval longer than ``GAP_FACTOR`` times the stream's running median interval is a gap
-of ``round(interval / median) - 1`` samples. A stream that goes back in time (a restart)
+of ``round(interval / median) - 1`` samples. The median is taken over the intervals that
+are not gaps, so that dense losses (every other sample, say) do not raise it to their own
+interval and hide themselves. A stream that changes its rate shows as a run of gaps of one
+size: ``RATE_CHANGE_RUN`` of them in a row that agree within 10 % are taken as the new
+interval, and their counts are taken back. A stream that goes back in time (a restart)
 starts a fresh median. Pure Python, no ROS.
 """
 
@@ -34,6 +38,8 @@ MEDIAN_WINDOW = 101
 MEDIAN_MIN_INTERVALS = 10
 #: The median is recomputed every this many samples (a rate that changes moves it soon).
 MEDIAN_EVERY = 50
+#: This many gaps in a row, all within 10 % of each other, are a stream at a new rate.
+RATE_CHANGE_RUN = 50
 
 
 class StampGaps:
@@ -43,6 +49,7 @@ class StampGaps:
         self._last = None
         self._intervals: collections.deque = collections.deque(maxlen=MEDIAN_WINDOW)
         self._since = 0
+        self._run: list[tuple[float, int]] = []  # the latest gaps in a row: (interval, missing)
         self.median = None  # the running median interval [s], once there are enough
         self.lost = 0
         self.gaps = 0
@@ -55,25 +62,41 @@ class StampGaps:
             return 0
         dt = t - last
         if dt < 0.0:  # a restart: the old intervals say nothing of the new stream
-            self._intervals.clear()
-            self.median, self._since = None, 0
+            self._restart([])
             return 0
         if dt == 0.0:
             return 0
-        missing = 0
         med = self.median
         if med is not None and dt > GAP_FACTOR * med:
             missing = max(1, round(dt / med) - 1)
             self.lost += missing
             self.gaps += 1
             self.longest = max(self.longest, missing)
+            self._run.append((dt, missing))
+            run = [d for d, _ in self._run]
+            if len(run) >= RATE_CHANGE_RUN and max(run) <= 1.1 * min(run):
+                # a new rate, not losses: take the run's counts back, learn its interval
+                self.lost -= sum(m for _, m in self._run)
+                self.gaps -= len(self._run)
+                self._restart(run)
+                return 0
+            return missing
+        self._run.clear()
         self._intervals.append(dt)
         self._since += 1
         due = med is None or self._since >= MEDIAN_EVERY
         if due and len(self._intervals) >= MEDIAN_MIN_INTERVALS:
             self.median = statistics.median(self._intervals)
             self._since = 0
-        return missing
+        return 0
+
+    def _restart(self, intervals: list) -> None:
+        """Forget the median; start again from ``intervals``."""
+        self._intervals.clear()
+        self._intervals.extend(intervals)
+        self._run.clear()
+        self._since = 0
+        self.median = statistics.median(intervals) if intervals else None
 
 
 @dataclasses.dataclass

@@ -28,7 +28,13 @@ Measured side by side in one run on this machine:
 9. the live EMG chain (``emg.samples_per_s``, per channel): 8 channels of 2 kHz raw EMG in
    chunks of 20 samples (30 s of EMG; 1 s with ``--smoke``), and ``emg.latency_ms``: an EMG
    message to ``emg_envelope``'s excitation beside a JointState to ``thickwrap_node``'s
-   state, in turn in one run (20 s; 2 s with ``--smoke``).
+   state, in turn in one run (20 s; 2 s with ``--smoke``);
+10. what a run loses (``--lost-only`` runs just this): ``crash.max_loss_s``, the node's
+    process group killed with SIGKILL at 0.5, 3, 12, 30 and 60 s after its first answer
+    (3 s with ``--smoke``), and ``node.lost_fraction`` and ``node.dropped_stale_fraction``
+    at 1 kHz beside a CPU hog (one busy process per core), interleaved with the relay under
+    the same hog. ``writer.rss_growth_mib`` is the writer's growth over the second half of
+    item 8 (the last 5 minutes of 10 by default).
 """
 
 from __future__ import annotations
@@ -40,6 +46,7 @@ import sys
 
 from .emg import bench_emg, bench_latency, print_emg, print_latency
 from .kernel import bench_kernel, print_kernel
+from .lost import bench_crash, bench_hog, print_crash, print_hog
 from .node import (
     bench_memory,
     bench_node,
@@ -81,6 +88,27 @@ def run(smoke: bool, node_seconds: float, pair_seconds: float = 15.0,
     out['startup'] = bench_startup(smoke)
     out['emg'] = bench_emg(seconds=1.0 if smoke else 30.0)
     out['emg_latency'] = bench_latency(2.0 if smoke else 20.0)
+    out.update(run_lost(smoke, pair_seconds, pair_rounds))
+    return out
+
+
+def run_lost(smoke: bool, seconds: float = 15.0, rounds: int = 2) -> dict:
+    """Run the crash at its moments and the node and relay beside a CPU hog."""
+    return {
+        'crash': bench_crash((3.0,) if smoke else (0.5, 3.0, 12.0, 30.0, 60.0)),
+        'hog': bench_hog(2.0 if smoke else seconds, 1 if smoke else rounds),
+    }
+
+
+def lost_keys(r: dict) -> dict:
+    """The ``bench --json`` keys of what a run loses."""
+    out = {
+        'crash.max_loss_s': r['crash']['max_loss_s'],
+        'node.lost_fraction': r['hog']['node']['lost_fraction'],
+        'node.dropped_stale_fraction': r['hog']['node']['dropped_stale_fraction'],
+    }
+    if 'writer' in r:
+        out['writer.rss_growth_mib'] = r['writer']['rss_growth_second_half_mib']
     return out
 
 
@@ -188,6 +216,8 @@ def print_table(r: dict) -> None:
     )
     print_emg(r['emg'])
     print_latency(r['emg_latency'])
+    print_crash(r['crash'])
+    print_hog(r['hog'])
 
 
 def summary(r: dict) -> dict:
@@ -244,6 +274,16 @@ def main(args) -> int:
         else:
             print_emg(e)
             print_latency(lat)
+        return 0
+    if getattr(args, 'lost_only', False):
+        r = run_lost(args.smoke, float(getattr(args, 'pair_seconds', 15.0)),
+                     int(getattr(args, 'pair_rounds', 2)))
+        if args.json:
+            json.dump({**lost_keys(r), 'details': r}, sys.stdout, indent=1, default=float)
+            sys.stdout.write('\n')
+        else:
+            print_crash(r['crash'])
+            print_hog(r['hog'])
         return 0
     if getattr(args, 'writer_only', False):
         w = bench_writer(writer_s)
@@ -320,6 +360,7 @@ def main(args) -> int:
                 for k in ('samples_per_s', 'channel_samples_per_s', 'speedup', 'one_hour_1khz_s')
             },
             **summary(r),
+            **lost_keys(r),
             'details': r,
         }
         json.dump(flat, sys.stdout, indent=1, default=float)
@@ -367,6 +408,10 @@ def add_parser(sub) -> None:
     )
     bp.add_argument(
         '--writer-only', action='store_true', help='run only the Rerun writer benchmark'
+    )
+    bp.add_argument(
+        '--lost-only', action='store_true',
+        help='run only the crash and the CPU-hog figures (what a run loses)',
     )
     bp.add_argument(
         '--kernel-only', action='store_true',

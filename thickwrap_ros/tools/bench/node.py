@@ -47,6 +47,8 @@ def bench_node(
     rerun: bool = True,
     growth_window_s: float | None = None,
     read_back: bool = False,
+    keep_log: bool = False,
+    nominal_stamps: bool = False,
 ) -> dict:
     """
     Measure a publisher process -> ``pipeline`` -> receiver in this process.
@@ -61,7 +63,9 @@ def bench_node(
     adds what the process and its writer spend until they exit (the writer writes its last
     file batch there), from ``os.wait4``. RSS is read every second; the growth figures are
     over the last ``growth_window_s`` seconds of the stream (None: from 1 s in to the end).
-    ``read_back`` counts the samples of the ``.rrd``.
+    ``read_back`` counts the samples of the ``.rrd``; ``keep_log`` returns the middle
+    process' output (``log``: the node's shutdown summary holds its input counts);
+    ``nominal_stamps`` stamps each sample at its time on the schedule (``publisher``).
     """
     import rclpy
     from rclpy.qos import qos_profile_sensor_data, QoSProfile
@@ -126,7 +130,8 @@ def bench_node(
             time.sleep(0.05)
         time.sleep(1.0)
         pub = subprocess.Popen(
-            [sys.executable, '-m', 'thickwrap_ros.tools.bench.publisher', str(rate), str(seconds)],
+            [sys.executable, '-m', 'thickwrap_ros.tools.bench.publisher', str(rate), str(seconds)]
+            + (['nominal'] if nominal_stamps else []),
             stdout=subprocess.PIPE,
             text=True,
         )
@@ -197,6 +202,9 @@ def bench_node(
     }
     if read_back and pipeline == 'node' and rerun:
         out['rrd_samples'] = _rrd_samples(rrd)
+    if keep_log:
+        with open(log_path, encoding='utf-8') as f:
+            out['log'] = f.read()
     return out
 
 

@@ -1,9 +1,15 @@
 """
-The publisher of the node benchmark: ``python -m thickwrap_ros.tools.bench.publisher RATE S``.
+The publisher of the node benchmark.
+
+``python -m thickwrap_ros.tools.bench.publisher RATE S [nominal]``
 
 It waits for a subscriber, settles 1 s, then publishes the abduction cycle as JointState at
 RATE Hz for S seconds, stamped at the wall time of each publish, paced by sleeping (the
-machine has two cores for three processes), and prints how many it sent.
+machine has two cores for three processes), and prints how many it sent. With ``nominal``
+each sample is stamped at its own time on the schedule, as a sensor's driver stamps it:
+a publisher that a busy machine holds back then sends late samples with their true
+stamps, not a burst of stamps a few microseconds apart (the node counts losses from the
+stamps).
 """
 
 import sys
@@ -17,7 +23,9 @@ from .common import abduction
 
 
 def main(argv=None) -> int:
-    rate, seconds = (float(a) for a in (argv or sys.argv[1:3]))
+    argv = argv or sys.argv[1:]
+    rate, seconds = float(argv[0]), float(argv[1])
+    nominal = argv[2:3] == ['nominal']
     rclpy.init()
     node = rclpy.create_node('bench_publisher')
     pub = node.create_publisher(JointState, '/joint_states', qos_profile_sensor_data)
@@ -26,13 +34,13 @@ def main(argv=None) -> int:
         time.sleep(0.05)
     time.sleep(1.0)
     th, vel = abduction(rate, seconds)
-    t0 = time.perf_counter()
+    t0, wall0 = time.perf_counter(), time.time_ns()
     for k in range(len(th)):
         wait = t0 + k / rate - time.perf_counter()
         if wait > 0:
             time.sleep(wait)
         m = JointState()
-        ns = time.time_ns()
+        ns = wall0 + round(1e9 * k / rate) if nominal else time.time_ns()
         m.header.stamp.sec, m.header.stamp.nanosec = ns // 10**9, ns % 10**9
         m.name = ['shoulder_abduction']
         m.position = [float(th[k])]
