@@ -101,7 +101,7 @@ def run_lost(smoke: bool, seconds: float = 15.0, rounds: int = 2) -> dict:
 
 
 def lost_keys(r: dict) -> dict:
-    """The ``bench --json`` keys of what a run loses."""
+    """Return the ``bench --json`` keys of what a run loses."""
     out = {
         'crash.max_loss_s': r['crash']['max_loss_s'],
         'node.lost_fraction': r['hog']['node']['lost_fraction'],

@@ -204,8 +204,8 @@ def bench_hog(seconds: float = 15.0, rounds: int = 2, rate: float = 1000.0) -> d
     for _ in range(rounds):
         for name in ('relay', 'node'):
             with Hog():
-                runs[name].append(bench_node(seconds, rate, pipeline=name, keep_log=True,
-                                              nominal_stamps=True))
+                runs[name].append(bench_node(
+                    seconds, rate, pipeline=name, keep_log=True, nominal_stamps=True))
     for r in runs['node']:
         c = node_counts(r.pop('log', ''))
         sent = max(r['sent'], 1)
