@@ -21,6 +21,7 @@ import pytest
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 from support import NODE, THESIS_ARGS
 from thickwrap_msgs.msg import MuscleState
 
@@ -56,10 +57,10 @@ class Feed:
             lambda: self.counts().get('joint_state_publishers', 0) >= 1
             and self.pub.get_subscription_count() >= 1, 180.0), 'no node'
 
-    def counts(self) -> dict:
+    def counts(self, topic: str = '/joint_states') -> dict:
         for d in reversed(self.diags):
             for st in d.status:
-                if st.name.endswith(': /joint_states'):
+                if st.name.endswith(f': {topic}'):
                     return {kv.key: int(kv.value) for kv in st.values}
         return {}
 
@@ -139,6 +140,29 @@ def test_a_burst_and_a_gap_are_counted_exactly(tmp_path):
     for key in ('received', 'answered', 'lost', 'lost_gaps'):
         _, values = rec.series[f'inputs/joint_states/{key}']
         assert values[-1] == c[key], key
+
+
+def test_excitation_messages_are_counted_applied_or_refused(tmp_path):
+    rrd = tmp_path / 'excitation.rrd'
+    feed = Feed('-p', f'rrd_path:={rrd}')
+    pub = feed.peer.create_publisher(Float64, '/deltoid/excitation', 10)
+    try:
+        assert feed.spin_until(lambda: pub.get_subscription_count() >= 1, 60.0)
+        values = [0.1, float('nan'), 0.5, float('inf'), 0.2, 1.5, float('-inf'), 0.0]
+        for v in values:
+            pub.publish(Float64(data=v))
+            feed.spin_until(lambda: False, 0.05)
+        feed.send(LEAD_IN, pause=0.01)  # a sample, so that the recording has a stamp
+        want = {'received': 8, 'applied': 5, 'ignored': 0, 'refused': 3}
+        assert feed.spin_until(lambda: feed.counts('/deltoid/excitation') == want, 30.0), \
+            feed.counts('/deltoid/excitation')
+    finally:
+        out = feed.close()
+    assert ('/deltoid/excitation: received 8 Float64 messages: applied 5, ignored 0 '
+            '(EMG-driven muscle), refused 3 (not finite)') in out, out[-3000:]
+    rec = read_rrd(str(rrd))
+    for key, n in want.items():
+        assert rec.series[f'inputs/deltoid/excitation/{key}'][1][-1] == n, key
 
 
 def test_a_node_behind_drops_the_stale_samples_and_answers_the_newest():

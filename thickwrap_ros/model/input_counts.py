@@ -140,3 +140,33 @@ class InputCounts:
             f'(in {g.gaps} stamp gaps, the longest '
             f'{g.longest}; the middleware reported {self.middleware_lost})'
         )
+
+
+@dataclasses.dataclass
+class ExcitationCounts:
+    """
+    The ledger of one muscle's excitation topic (``std_msgs/Float64``).
+
+    Of the messages received, each is ``applied`` (the muscle's excitation from then on),
+    ``ignored`` (the muscle is driven by EMG) or ``refused`` (not finite). A Float64
+    carries no stamp, so messages lost on the way cannot be counted.
+    """
+
+    topic: str
+    received: int = 0
+    applied: int = 0
+    ignored: int = 0
+    refused: int = 0
+
+    def items(self) -> list[tuple[str, int]]:
+        """Return (key, count) of every counter, in a fixed order (diagnostics, recording)."""
+        return [('received', self.received), ('applied', self.applied),
+                ('ignored', self.ignored), ('refused', self.refused)]
+
+    def summary(self) -> str:
+        """Say it in one line."""
+        return (
+            f'{self.topic}: received {self.received} Float64 messages: applied {self.applied}, '
+            f'ignored {self.ignored} (EMG-driven muscle), refused {self.refused} (not finite); '
+            'losses not counted (a Float64 has no stamp)'
+        )

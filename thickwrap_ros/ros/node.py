@@ -22,9 +22,10 @@ work as in any ROS package. Per muscle ``<m>`` of the ``muscles`` parameter:
   muscles answer OK, stamped as the input;
 - publishes ``markers`` (visualization_msgs/MarkerArray: bone, humeri, muscle outlines in
   their colours, moment-arm texts) at ``contour_rate_hz``, and ``/diagnostics`` once a
-  second: a status per muscle and one for the JointState topic, whose counters
+  second: a status per muscle, one for the JointState topic, whose counters
   (:mod:`thickwrap_ros.model.input_counts`: received, answered, skipped, refused, lost) are
-  also in the shutdown summary and the recording.
+  also in the shutdown summary and the recording, and one per excitation topic (received,
+  applied, ignored, refused: ``ExcitationCounts``).
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ from visualization_msgs.msg import MarkerArray
 from . import conversion, init as ros_init, parameters
 from .sample_reader import SampleReader
 from ..model import emg_input, joint_input, model_file, schema
-from ..model.input_counts import InputCounts
+from ..model.input_counts import ExcitationCounts, InputCounts
 from ..model.model_file import check_solvable, ModelFile, MuscleSpec
 from ..model.presets import config_directory, default_config_path, load_parameters
 from ..model.schema import KEYS, NODE_NAME, NODE_PARAMS
@@ -93,6 +94,7 @@ class MuscleIO:
         self.contour_pub = node.create_publisher(MuscleContour, f'{name}/contour', 10)
         self.excitation = 0.0
         self.excitation_warned = False
+        self.excitation_counts = ExcitationCounts(f'{name}/excitation')  # named once subscribed
         self.latest = None  # (stamp msg, Reading, Model) of the last OK reading
         self.latest_published = None
         self.ok_message = MuscleState()  # reused for OK readings (publish copies it)
@@ -265,9 +267,10 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
         self.reader.stale_after_s = self.max_sample_age
         self.reader.on_stale = self._on_stale_joint_state
         for m, mu in self.muscles.items():
-            self.reader.add_subscription(
+            sub = self.reader.add_subscription(
                 Float64, f'{m}/excitation', lambda msg, mu=mu: self._on_excitation(mu, msg), 10
             )
+            mu.excitation_counts.topic = sub.topic_name
         if self.emg.muscles:
             self._subscribe_emg()
         self._contour_timer = self.reader.add_timer(1.0 / contour_rate_hz, self._on_contour)
@@ -437,7 +440,10 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
 
     # ------------------------------------------------------------ callbacks
     def _on_excitation(self, mu: MuscleIO, msg: Float64) -> None:
+        counts = mu.excitation_counts
+        counts.received += 1
         if mu.cfg.name in self.emg.muscles:
+            counts.ignored += 1
             if not mu.excitation_warned:
                 self.get_logger().warn(
                     f'{mu.cfg.name}/excitation ignored: the muscle is driven by EMG channel '
@@ -447,6 +453,7 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
             return
         u = msg.data
         if not math.isfinite(u):
+            counts.refused += 1
             self.get_logger().warn(
                 f'{mu.cfg.name}: excitation {u} ignored', throttle_duration_sec=5.0
             )
@@ -455,6 +462,7 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
             self.get_logger().warn(f'{mu.cfg.name}: excitation {u} clamped to [0, 1]')
             mu.excitation_warned = True
         mu.excitation = min(1.0, max(0.0, float(u)))
+        counts.applied += 1
 
     def _sample_time(self, msg: JointState):
         stamp = msg.header.stamp
@@ -645,9 +653,24 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
                 )]
             arr.status.append(st)
         arr.status.append(self._input_status(publishers))
+        for mu in self.muscles.values():
+            c = mu.excitation_counts
+            st = DiagnosticStatus(name=f'{self.fqn}: {c.topic}', hardware_id=self.fqn)
+            st.level = DiagnosticStatus.WARN if c.refused else DiagnosticStatus.OK
+            st.message = f'{c.refused} refused (not finite)' if c.refused else 'ok'
+            st.values = [KeyValue(key=k, value=str(v)) for k, v in c.items()]
+            arr.status.append(st)
         self.diag_pub.publish(arr)
-        if self.rerun is not None and self._last_stamp is not None:
-            self.rerun.counts(self.counts.topic, self._last_stamp, dict(self.counts.items()))
+        self._record_counts()
+
+    def _record_counts(self) -> None:
+        """Log every input topic's counters to the recording, at the last sample's stamp."""
+        if self.rerun is None or self._last_stamp is None:
+            return
+        self.rerun.counts(self.counts.topic, self._last_stamp, dict(self.counts.items()))
+        for mu in self.muscles.values():
+            c = mu.excitation_counts
+            self.rerun.counts(c.topic, self._last_stamp, dict(c.items()))
 
     def _input_status(self, publishers: int) -> DiagnosticStatus:
         """Return the JointState topic's status: its counters, WARN once samples were lost."""
@@ -671,9 +694,10 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
 
     def close(self) -> None:
         print(f'thickwrap_node: {self.summary()}', file=sys.stderr)
+        for mu in self.muscles.values():
+            print(f'thickwrap_node: {mu.excitation_counts.summary()}', file=sys.stderr)
         if self.rerun is not None:
-            if self._last_stamp is not None:
-                self.rerun.counts(self.counts.topic, self._last_stamp, dict(self.counts.items()))
+            self._record_counts()
             self.rerun.close()
             print(f'thickwrap_node: Rerun recording complete: {self.rerun.path}', file=sys.stderr)
             self.rerun = None
