@@ -100,6 +100,26 @@ class Feed:
         self.spin_until(lambda: False, 2.5)  # a later report: nothing more came
         return self.counts()
 
+    def answers_the_newest(self) -> bool:
+        """
+        Wait until the node answers the last sample sent, then for a report with it.
+
+        Once a backlog is gone a fresh sample is answered: one more is sent if the machine
+        froze the node past ``max_sample_age`` just then (10 at the most).
+        """
+        def answered(k):
+            return any(s.header.stamp.sec * 1000 + s.header.stamp.nanosec // 1_000_000
+                       == 100_000 + k for s in self.states)
+
+        newest = False
+        for _ in range(10):
+            if answered(self.k - 1) or self.spin_until(lambda: answered(self.k - 1), 2.0):
+                newest = True
+                break
+            self.send(1)
+        self.spin_until(lambda: False, 1.5)  # a later report, with the last sample
+        return newest
+
     def close(self) -> str:
         self.peer.destroy_node()
         rclpy.try_shutdown()
@@ -172,20 +192,7 @@ def test_a_node_behind_drops_the_stale_samples_and_answers_the_newest():
         feed.send(LEAD_IN, pause=0.01)
         feed.send(3 * 1000)  # at once: the node is behind by a full queue
         c = feed.settle(feed.sent)
-
-        def answered(k):
-            return any(s.header.stamp.sec * 1000 + s.header.stamp.nanosec // 1_000_000
-                       == 100_000 + k for s in feed.states)
-
-        # a fresh sample, once the backlog is gone, is answered (one more if the machine
-        # froze the node past the age just then)
-        newest = False
-        for _ in range(10):
-            if answered(feed.k - 1) or feed.spin_until(lambda: answered(feed.k - 1), 1.0):
-                newest = True
-                break
-            feed.send(1)
-        feed.spin_until(lambda: False, 1.5)  # a later report, with the last sample
+        newest = feed.answers_the_newest()
         c = feed.counts()
     finally:
         out = feed.close()
@@ -219,20 +226,7 @@ def test_a_node_throttled_by_a_cpu_hog_answers_the_newest_and_counts_the_stale()
             except PermissionError:  # only a privileged user may raise a priority again
                 pass
         behind = feed.settle(feed.sent)
-
-        def answered(k):
-            return any(s.header.stamp.sec * 1000 + s.header.stamp.nanosec // 1_000_000
-                       == 100_000 + k for s in feed.states)
-
-        # once the backlog is gone a fresh sample is answered (one more if the machine
-        # froze the node past the age just then)
-        newest = False
-        for _ in range(10):
-            if answered(feed.k - 1) or feed.spin_until(lambda: answered(feed.k - 1), 2.0):
-                newest = True
-                break
-            feed.send(1)
-        feed.spin_until(lambda: False, 1.5)  # a later report, with the last sample
+        newest = feed.answers_the_newest()
         c = feed.counts()
     finally:
         out = feed.close()
