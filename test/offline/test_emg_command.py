@@ -161,6 +161,14 @@ def test_bad_input_is_refused_naming_the_field(tmp_path, cli, args, files, messa
     assert message in r.stderr
 
 
+def test_text_in_a_sample_cell_is_refused_naming_line_and_column(tmp_path, cli):
+    (tmp_path / 'emg.csv').write_text('A,B\n1e-5,2e-5\nnan,\nnp.float64(3e-5),1e-5\n')
+    r = cli('emg', tmp_path / 'emg.csv', '--rate', 2000, '--out', tmp_path / 'out')
+    assert r.returncode == 2, r.stderr
+    assert "line 4, column 'A': 'np.float64(3e-5)' is not a number" in r.stderr, r.stderr
+    assert not (tmp_path / 'out').exists()
+
+
 def test_uneven_times_are_refused(tmp_path, cli):
     t = np.arange(100) / 1000.0
     t[50:] += 0.005

@@ -3,8 +3,9 @@
 
 Raw surface EMG in, excitation and activation out (``solver.emg``'s chain). ``INPUT.csv``
 has a header line naming its columns: an optional ``time`` column [s] and one column per
-channel, raw EMG in its units (V); lines starting with ``#`` are comments, and an empty or
-non-numeric cell is a missing sample (dropped and counted, as live). Without ``time`` the
+channel, raw EMG in its units (V); lines starting with ``#`` are comments, and an empty
+cell, ``nan`` or ``inf`` is a missing sample (dropped and counted, as live); any other text
+is refused, naming its line and column. Without ``time`` the
 sample rate is ``--rate``; with it the times must be evenly spaced (within 1 % of the
 period) and ``--rate``, when given, must agree with them.
 
@@ -53,11 +54,14 @@ OPTIONS = (
 )
 
 
-def _cell(text: str) -> float:
+def _cell(text: str, where) -> float:
+    """Return a cell's number: NaN for an empty cell; ConfigError for text (``where()``)."""
+    if not text.strip():
+        return math.nan
     try:
         return float(text)
     except ValueError:
-        return math.nan
+        raise ConfigError(f'{where()}: {text!r} is not a number') from None
 
 
 def read_emg_csv(path: str):
@@ -76,7 +80,8 @@ def read_emg_csv(path: str):
             if len(row) > len(header):
                 raise ConfigError(f'{path}: line {k}: {len(row)} cells for {len(header)} '
                                   'columns')
-            rows.append([_cell(c) for c in row] + [math.nan] * (len(header) - len(row)))
+            rows.append([_cell(c, lambda k=k, j=j: f'{path}: line {k}, column {header[j]!r}')
+                         for j, c in enumerate(row)] + [math.nan] * (len(header) - len(row)))
     if header is None or not rows:
         raise ConfigError(f'{path}: no header line and samples')
     data = np.array(rows, dtype=float)
@@ -125,7 +130,10 @@ def read_mvc_csv(path: str, names) -> list:
             if ch not in names:
                 raise ConfigError(f'{path}: line {k}: channel {ch!r} is not a column of the '
                                   f'input ({", ".join(names)})')
-            v = _cell(row['mvc'] or '')
+            try:
+                v = float(row['mvc'] or 'nan')
+            except ValueError:
+                v = math.nan
             if not (math.isfinite(v) and v > 0.0):
                 raise ConfigError(f'{path}: line {k}: mvc of {ch} = {row["mvc"]!r} must be a '
                                   'number > 0')
