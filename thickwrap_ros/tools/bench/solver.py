@@ -113,10 +113,18 @@ def bench_beads(sizes) -> dict:
 
 def _arc_points(a1: float, a2: float, n: int) -> np.ndarray:
     """Return n points of the ellipse at equal steps of its arc length (as a tracing gives)."""
-    fine = np.linspace(0.0, 2.0 * math.pi, 20001)
-    speed = np.hypot(a1 * np.sin(fine), a2 * np.cos(fine))
-    arc = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(fine))])
-    t = np.interp(np.arange(n) / n * arc[-1], arc, fine)
+    from scipy.optimize import brentq
+    from scipy.special import ellipeinc
+
+    # the arc from t = 0 of (a1 cos t, a2 sin t): a2 E(t | 1 - a1^2 / a2^2)
+    m = 1.0 - (a1 / a2) ** 2
+
+    def arc(t):
+        return a2 * ellipeinc(t, m)
+
+    total = arc(2.0 * math.pi)
+    t = [0.0] + [brentq(lambda t, s=total * i / n: arc(t) - s, 0.0, 2.0 * math.pi,
+                        xtol=1e-15) for i in range(1, n)]
     return np.c_[a1 * np.cos(t), a2 * np.sin(t)]
 
 
