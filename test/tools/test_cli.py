@@ -42,6 +42,25 @@ def test_sweep_json(cli):
     assert lengths == sorted(lengths, reverse=True)
 
 
+def test_sweep_on_the_outline_preset_answers_as_its_tracker(cli):
+    outline = os.path.join(ROOT, 'config', 'shoulder_outline.yaml')
+    args = ('--muscle', 'middle_deltoid', '--start-deg', '0', '--stop-deg', '80', '--steps',
+            '9', '--format', 'json')
+    r = cli('sweep', '--config', outline, *args)
+    assert r.returncode == 0, r.stderr
+    recs = json.loads(r.stdout)['records']
+    tracker = load_model(outline).muscle('middle_deltoid').tracker()
+    for rec in recs:
+        ref = tracker.update(rec['theta'], 0.0)
+        assert rec['length'] == pytest.approx(ref.pose.length, rel=1e-9)
+        assert rec['moment_arm'] == pytest.approx(ref.moment_arm, rel=1e-7, abs=1e-9)
+    # the outline is a noisy trace of the ellipse preset's head: near, not equal
+    r = cli('sweep', '--config', os.path.join(ROOT, 'config', 'shoulder.yaml'), *args)
+    ellipse = json.loads(r.stdout)['records']
+    gap = max(abs(a['length'] / b['length'] - 1.0) for a, b in zip(recs, ellipse))
+    assert 0.0 < gap < 0.03, gap
+
+
 def test_sweep_csv_and_out_of_range(cli):
     r = cli('sweep', '--config', THESIS, '--start-deg', '50', '--stop-deg', '150', '--steps', '3',
             '--format', 'csv')
