@@ -1,6 +1,8 @@
 """
-The node with its head as a measured outline: the file it read, states as the solver's,
-the RViz bone as the fitted outline, and a contour that lies on it where it wraps.
+The node with its head as a measured outline.
+
+The file it read, states as the solver's, the RViz bone as the fitted outline, and a
+contour that lies on it where it wraps.
 """
 
 import os
@@ -14,10 +16,9 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from support import CONFIG
 from thickwrap_msgs.msg import MuscleContour, MuscleState
-from visualization_msgs.msg import MarkerArray
-
 from thickwrap_ros.model.presets import load_model
 from thickwrap_ros.ros.node import bone_outline, ThickWrapNode
+from visualization_msgs.msg import MarkerArray
 
 pytestmark = pytest.mark.dds  # starts a ROS node
 
