@@ -15,29 +15,15 @@ from thickwrap_ros.solver.outline import Outline
 from thickwrap_ros.solver.surface import circle
 from thickwrap_ros.solver.thickness import constant
 from thickwrap_ros.solver.tracker import Tracker
+from thickwrap_ros.tools.validate import ellipse_points
 
 THETA_DOT = 0.7  # [rad/s], so that the length rate is -r theta_dot
 FIELDS = ('length', 'length rate', 'moment arm', 'line-of-action arm')
 
 
-def points_of(surface, n, sampling='parameter'):
-    """
-    Return n points of the ellipse: at equal steps of its parameter, or of its arc length.
-
-    Equal parameter steps are one harmonic of the outline's series exactly; equal arc
-    lengths (as a traced outline gives them) are not, and show the fit's convergence.
-    """
-    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
-    if sampling == 'arc':
-        fine = np.linspace(0.0, 2.0 * np.pi, 200001)
-        speed = np.hypot(surface.a1 * np.sin(fine), surface.a2 * np.cos(fine))
-        arc = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(fine))])
-        t = np.interp(t / (2.0 * np.pi) * arc[-1], arc, fine)
-    return np.c_[surface.a1 * np.cos(t), surface.a2 * np.sin(t)]
-
-
 def on_outline(model, n, sampling='parameter'):
-    return dataclasses.replace(model, surface=Outline(points_of(model.surface, n, sampling), 0.0))
+    points = ellipse_points(model.surface.a1, model.surface.a2, n, sampling)
+    return dataclasses.replace(model, surface=Outline(points, 0.0))
 
 
 def sweep(model, thetas):
@@ -134,7 +120,7 @@ def test_circle_points_reproduce_the_circle_and_the_thin_string(n):
     m = muscle(default_config_path(), 'middle_deltoid')
     r = 0.02
     base = dataclasses.replace(m.model(), surface=circle(r))
-    out = dataclasses.replace(base, surface=Outline(points_of(base.surface, n), 0.0))
+    out = dataclasses.replace(base, surface=Outline(ellipse_points(r, r, n), 0.0))
     thetas = np.linspace(m.joint.min_angle, m.joint.max_angle, 23)
     ref, got = sweep(base, thetas), sweep(out, thetas)
     assert 0 < ref[:, 4].sum() < len(thetas)  # across lift-off

@@ -21,6 +21,8 @@ import sys
 from typing import NamedTuple
 
 import numpy as np
+from scipy.optimize import brentq
+from scipy.special import ellipeinc
 
 from ..solver import beads, outer, wrap
 from ..solver.drives import StrainDrive
@@ -86,12 +88,35 @@ TABLE_3_1_ALPHA = math.radians(20.0)
 PRINTED = 0.5e-5  # half a unit in the fifth printed digit
 
 
+def ellipse_points(a1: float, a2: float, n: int, sampling: str = 'parameter') -> np.ndarray:
+    """
+    Return n points of the ellipse (a1 cos t, a2 sin t), (n, 2), counter-clockwise from t = 0.
+
+    ``sampling``: at equal steps of t (``parameter``: one harmonic of the outline's series)
+    or at equal arc lengths (``arc``, as a tracing gives; the arc from t = 0 is
+    a2 E(t | 1 - a1^2 / a2^2), and each t is found by ``brentq`` to 1e-15).
+    """
+    if sampling == 'parameter':
+        t = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    elif sampling == 'arc':
+        m = 1.0 - (a1 / a2) ** 2
+
+        def arc(t):
+            return a2 * ellipeinc(t, m)
+
+        total = arc(2.0 * math.pi)
+        t = np.array([0.0] + [brentq(lambda t, s=total * i / n: arc(t) - s, 0.0,
+                                     2.0 * math.pi, xtol=1e-15) for i in range(1, n)])
+    else:
+        raise ValueError(f"sampling must be 'parameter' or 'arc', got {sampling!r}")
+    return np.c_[a1 * np.cos(t), a2 * np.sin(t)]
+
+
 def surface(a1: float, a2: float, points: int | None = None) -> Surface:
     """Return the ellipse (a circle when a1 = a2), or an outline of that many points of it."""
     if points is None:
         return Ellipse(a1, a2)
-    t = np.linspace(0.0, 2.0 * math.pi, points, endpoint=False)
-    return Outline(np.c_[a1 * np.cos(t), a2 * np.sin(t)], smoothing=0.0)
+    return Outline(ellipse_points(a1, a2, points), smoothing=0.0)
 
 
 def table_3_1(n: int, spacing: float, points: int | None = None) -> tuple[float, float, float]:

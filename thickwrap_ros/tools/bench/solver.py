@@ -111,23 +111,6 @@ def bench_beads(sizes) -> dict:
     }
 
 
-def _arc_points(a1: float, a2: float, n: int) -> np.ndarray:
-    """Return n points of the ellipse at equal steps of its arc length (as a tracing gives)."""
-    from scipy.optimize import brentq
-    from scipy.special import ellipeinc
-
-    # the arc from t = 0 of (a1 cos t, a2 sin t): a2 E(t | 1 - a1^2 / a2^2)
-    m = 1.0 - (a1 / a2) ** 2
-
-    def arc(t):
-        return a2 * ellipeinc(t, m)
-
-    total = arc(2.0 * math.pi)
-    t = [0.0] + [brentq(lambda t, s=total * i / n: arc(t) - s, 0.0, 2.0 * math.pi,
-                        xtol=1e-15) for i in range(1, n)]
-    return np.c_[a1 * np.cos(t), a2 * np.sin(t)]
-
-
 def bench_outline(seconds: float, rounds: int = 9) -> dict:
     """
     Tracker updates on 256 points of the thesis ellipse against the ellipse, interleaved.
@@ -142,7 +125,7 @@ def bench_outline(seconds: float, rounds: int = 9) -> dict:
     """
     from dataclasses import replace
 
-    from ..validate import surface
+    from ..validate import ellipse_points, surface
     from ...solver.outline import Outline
 
     base = load_muscles(THESIS)[0].model('auto')
@@ -150,7 +133,7 @@ def bench_outline(seconds: float, rounds: int = 9) -> dict:
     cases = {
         'ellipse': base,
         'outline': replace(base, surface=surface(a1, a2, 256)),
-        'outline_arc': replace(base, surface=Outline(_arc_points(a1, a2, 256), 0.0)),
+        'outline_arc': replace(base, surface=Outline(ellipse_points(a1, a2, 256, 'arc'), 0.0)),
     }
     th, vel = abduction(1000.0, seconds)
     per = {k: [] for k in cases}
