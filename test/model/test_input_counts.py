@@ -49,7 +49,21 @@ def test_a_new_rate_is_learned_and_its_first_intervals_are_not_losses():
     late = [slow[-1] + 4e-3 * k for k in (2, 3, 4, 10)]  # then one lost, and five
     g, missing = _feed(fast + slow + late)
     assert g.lost == 1 + 5 and g.gaps == 2, (g.lost, g.gaps)
+    timed = StampGaps()  # arriving as stamped: the same
+    for t in fast + slow + late:
+        timed.add(t, arrival=t - 0.5)
+    assert (timed.lost, timed.gaps) == (g.lost, g.gaps)
     assert sum(missing[:500 + RATE_CHANGE_RUN - 1]) > 0  # counted until the run was seen
+
+
+def test_a_regular_loss_read_from_a_backlog_is_no_rate_change():
+    # a queue that overflows while its reader keeps a steady pace keeps every third sample:
+    # gaps of one size, but taken within microseconds of each other, not at 3 ms apart
+    kept = list(range(300)) + list(range(300, 3000, 3)) + list(range(3000, 3300))
+    g = StampGaps()
+    for j, k in enumerate(kept):
+        g.add(1.0 + 1e-3 * k, arrival=(1e-3 * k if k < 300 else 0.3 + 1e-5 * j))
+    assert len(kept) + g.lost == 3300
 
 
 def test_an_interval_just_under_the_factor_is_no_gap():

@@ -146,13 +146,14 @@ def test_a_burst_and_a_gap_are_counted_exactly(tmp_path):
         out = feed.close()
     assert c['received'] + c['lost'] == feed.sent + GAP, c
     assert c['received'] < feed.sent, f'the burst did not overflow the queue: {c}'
-    assert c['received'] == c['answered'], out[-3000:]
-    assert c['skipped'] == c['refused'] == c['dropped_stale'] == 0  # by default none is stale
+    # a machine this busy may hold the node past the default age (1 s) behind the burst
+    assert c['received'] == c['answered'] + c['dropped_stale'], out[-3000:]
+    assert c['skipped'] == c['refused'] == 0
     # the first loss is a WARN with the counts; the summary and the recording say the same
     warn = next(line for line in out.splitlines() if 'samples lost before stamp' in line)
     assert 'WARN' in warn and f'{GAP} samples lost' in warn, warn
     summary = re.search(r'/joint_states: received (\d+) JointState messages: answered (\d+), '
-                        r'skipped 0 .*refused 0 \(bad input\), dropped 0 \(stale\); lost (\d+) '
+                        r'skipped 0 .*refused 0 \(bad input\), dropped \d+ \(stale\); lost (\d+) '
                         r'\(in (\d+) stamp gaps', out)
     assert summary, out[-3000:]
     assert (int(summary.group(1)), int(summary.group(3))) == (c['received'], c['lost'])

@@ -19,8 +19,10 @@ an interval longer than ``GAP_FACTOR`` times the stream's running median interva
 of ``round(interval / median) - 1`` samples. The median is taken over the intervals that
 are not gaps, so that dense losses (every other sample, say) do not raise it to their own
 interval and hide themselves. A stream that changes its rate shows as a run of gaps of one
-size: ``RATE_CHANGE_RUN`` of them in a row that agree within 10 % are taken as the new
-interval, and their counts are taken back. A stream that goes back in time (a restart)
+size: ``RATE_CHANGE_RUN`` of them in a row that agree within 10 %, and that also arrived
+over at least half their stamps' span (a sensor at a new rate, not a backlog read at once
+or a queue that overflowed in a regular pattern), are taken as the new interval, and their
+counts are taken back. A stream that goes back in time (a restart)
 starts a fresh median. Pure Python, no ROS.
 """
 
@@ -38,8 +40,10 @@ MEDIAN_WINDOW = 101
 MEDIAN_MIN_INTERVALS = 10
 #: The median is recomputed every this many samples (a rate that changes moves it soon).
 MEDIAN_EVERY = 50
-#: This many gaps in a row, all within 10 % of each other, are a stream at a new rate.
-RATE_CHANGE_RUN = 50
+#: This many gaps in a row, all within 10 % of each other, that arrived over at least
+#: RATE_CHANGE_ARRIVAL of their stamps' span, are a stream at a new rate.
+RATE_CHANGE_RUN = 100
+RATE_CHANGE_ARRIVAL = 0.5
 
 
 class StampGaps:
@@ -49,14 +53,19 @@ class StampGaps:
         self._last = None
         self._intervals: collections.deque = collections.deque(maxlen=MEDIAN_WINDOW)
         self._since = 0
-        self._run: list[tuple[float, int]] = []  # the latest gaps in a row: (interval, missing)
+        self._run: list = []  # the latest gaps in a row: (interval, missing, arrival)
         self.median = None  # the running median interval [s], once there are enough
         self.lost = 0
         self.gaps = 0
         self.longest = 0  # samples in the longest gap
 
-    def add(self, t: float) -> int:
-        """Take the next stamp ``t`` [s]; return the number of samples missing before it."""
+    def add(self, t: float, arrival: float | None = None) -> int:
+        """
+        Take the next stamp ``t`` [s]; return the number of samples missing before it.
+
+        ``arrival``: when it arrived [s, any clock]; None where unknown (a rate change is
+        then told by the stamps alone).
+        """
         last, self._last = self._last, t
         if last is None:
             return 0
@@ -72,11 +81,12 @@ class StampGaps:
             self.lost += missing
             self.gaps += 1
             self.longest = max(self.longest, missing)
-            self._run.append((dt, missing))
-            run = [d for d, _ in self._run]
-            if len(run) >= RATE_CHANGE_RUN and max(run) <= 1.1 * min(run):
+            self._run.append((dt, missing, arrival))
+            run = [d for d, _, _ in self._run]
+            if (len(run) >= RATE_CHANGE_RUN and max(run) <= 1.1 * min(run)
+                    and self._arrived_as_stamped(sum(run))):
                 # a new rate, not losses: take the run's counts back, learn its interval
-                self.lost -= sum(m for _, m in self._run)
+                self.lost -= sum(m for _, m, _ in self._run)
                 self.gaps -= len(self._run)
                 self._restart(run)
                 return 0
@@ -89,6 +99,14 @@ class StampGaps:
             self.median = statistics.median(self._intervals)
             self._since = 0
         return 0
+
+    def _arrived_as_stamped(self, span: float) -> bool:
+        """Tell whether the run arrived over at least RATE_CHANGE_ARRIVAL of its stamps' span."""
+        first, last = self._run[0][2], self._run[-1][2]
+        if first is None or last is None:
+            return True
+        # the run's first interval ended at its first arrival: its span is one interval less
+        return last - first >= RATE_CHANGE_ARRIVAL * (span - self._run[0][0])
 
     def _restart(self, intervals: list) -> None:
         """Forget the median; start again from ``intervals``."""

@@ -488,7 +488,8 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
         if not (stamp.sec or stamp.nanosec):
             return
         gaps = self.counts.gaps
-        missing = gaps.add(stamp.sec + 1e-9 * stamp.nanosec)
+        received = self.reader.received_ns  # when DDS received it (0: not known)
+        missing = gaps.add(stamp.sec + 1e-9 * stamp.nanosec, received * 1e-9 if received else None)
         if missing:
             self.get_logger().warn(
                 f'{self.counts.topic}: {missing} samples lost before stamp '

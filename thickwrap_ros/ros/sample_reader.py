@@ -63,6 +63,7 @@ class SampleReader:
 
     With ``stale_after_s`` > 0, a message that waited in the queue longer than that (from
     its DDS receive time to the take) goes to ``on_stale(msg)`` instead of the callback.
+    ``received_ns`` is that receive time of the sample being answered (or dropped).
     """
 
     def __init__(self, node, msg_type, topic: str, callback, qos, event_callbacks=None):
@@ -71,6 +72,7 @@ class SampleReader:
         self._callback = callback
         self.stale_after_s = 0.0
         self.on_stale = None
+        self.received_ns = 0  # the DDS receive time of the sample being answered [ns]
         self._group = _ServedElsewhere()
         self.subscription = node.create_subscription(
             msg_type, topic, callback, qos, callback_group=self._group,
@@ -168,7 +170,8 @@ class SampleReader:
             if got is None:
                 return
             limit = self.stale_after_s
-            if limit and time.time_ns() - got[1]['received_timestamp'] > limit * 1e9:
+            self.received_ns = got[1]['received_timestamp']
+            if limit and time.time_ns() - self.received_ns > limit * 1e9:
                 self._call(self.on_stale, got[0])
                 continue
             self._call(self._callback, got[0])
