@@ -27,8 +27,8 @@ def test_a_sigkill_of_the_process_group_loses_at_most_the_last_second(tmp_path, 
     assert r['due'] or moment < 3.0, 'no OK state older than 1 s before the kill'
     assert not r['missing'], f'{r["missing"]} of {r["due"]} states missing'
     assert not r['unequal'], f'{r["unequal"]} states on disk differ from those published'
-    print(f'crash at {moment} s after the first answer: {r["on_disk"]} states on disk; the '
-          f'newest received {r["loss_s"]:.3f} s before the kill'
+    print(f'crash at {moment} s after the first answer: {r["on_disk"]} of {r["ok"]} states on '
+          f'disk; the oldest missing stamped {r["loss_s"]:.3f} s before the kill'
           + (' (recovered)' if r['recovered'] else ''))
     if moment >= 3.0:
         assert r['loss_s'] <= BOUND_S, r['loss_s']

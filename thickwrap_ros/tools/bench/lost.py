@@ -4,8 +4,8 @@ What a run loses: a crash of the node's process group, and a node beside a CPU h
 ``crash_once`` runs the node (``config/deltoid.yaml``, Rerun on) beside a 1 kHz
 ``abduction_source``, kills its whole process group with SIGKILL ``moment`` seconds after
 the first answer, and compares what is on disk with what a peer received. ``bench_crash``
-does it at the five moments of the crash test; ``crash.max_loss_s`` is the largest gap
-between the kill and the newest received state found on disk.
+does it at the five moments of the crash test; ``crash.max_loss_s`` is the largest span
+before a kill (of 3 s and later) from which an answered state is missing on disk.
 
 ``bench_hog`` streams 1 kHz JointState to the node and to the relay, interleaved, while
 one busy process per core runs beside them; the node's own counts (its shutdown summary)
@@ -56,10 +56,12 @@ def crash_once(moment: float, folder: str, muscle: str = 'deltoid') -> dict:
     """
     Kill the node's process group ``moment`` s after its first answer; compare the disk.
 
-    Returns ``due`` (OK states received more than 1 s before the kill), ``missing`` (of
-    those, not on disk, matched by stamp to 10 us), ``unequal`` (on disk with another
-    length), ``loss_s`` (the kill to the newest received state on disk), ``on_disk``,
-    ``static`` (the static entity paths) and ``recovered``.
+    Returns ``ok`` (OK states received, the 0.5 s after the kill included), ``due`` (of
+    those, received more than 1 s before the kill), ``missing`` (of those, not on disk,
+    matched by stamp to 10 us), ``unequal`` (on disk with another length), ``loss_s`` (the
+    kill less the stamp of the oldest OK state not on disk, 0 when none is missing: every
+    state stamped earlier is on disk), ``on_disk``, ``static`` (the static entity
+    paths) and ``recovered``.
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -119,10 +121,11 @@ def crash_once(moment: float, folder: str, muscle: str = 'deltoid') -> dict:
     else:
         found, unequal = np.zeros(len(want), dtype=bool), 0
     due = recv < t_kill - 1.0
-    if not found.any():
-        loss = float(t_kill - recv[0]) if len(recv) else float('nan')
-    else:
-        loss = float(t_kill - recv[found].max())
+    # everything stamped more than loss_s before the kill is on disk (a state is answered
+    # within milliseconds of its input's stamp, the source's wall time; the peer receives
+    # it later, by its own latency)
+    missing = ~found
+    loss = max(0.0, float(t_kill - want[missing].min())) if missing.any() else 0.0
     return {
         'moment_s': moment,
         'ok': len(ok),
@@ -150,9 +153,10 @@ def bench_crash(moments=CRASH_MOMENTS) -> dict:
 def print_crash(c: dict) -> None:
     print('Crash: SIGKILL of the node process group, 1 kHz, the disk against what was received')
     for r in c['runs']:
-        print(f'  at {r["moment_s"]:4.1f} s: {r["on_disk"]:6d} states on disk, newest received '
-              f'{r["loss_s"]:.3f} s before the kill, {r["missing"]} of {r["due"]} older than '
-              f'1 s missing' + (' (recovered)' if r['recovered'] else ''))
+        print(f'  at {r["moment_s"]:4.1f} s: {r["on_disk"]:6d} of {r["ok"]} states on disk, '
+              f'the oldest missing stamped {r["loss_s"]:.3f} s before the kill, '
+              f'{r["missing"]} of {r["due"]} older than 1 s missing'
+              + (' (recovered)' if r['recovered'] else ''))
     print(f'  crash.max_loss_s {c["max_loss_s"]:.3f} (target <= 1)')
 
 
