@@ -5,7 +5,6 @@ The main job is the first thing a user runs: it must record every sample on a co
 cache while the machine is busy, and it must fail loudly, never silently.
 """
 
-import multiprocessing
 import os
 import re
 import subprocess
@@ -18,6 +17,7 @@ import pytest
 from support import ROOT
 from thickwrap_ros.review.logger import FIELDS
 from thickwrap_ros.review.reader import read_rrd
+from thickwrap_ros.tools.bench.lost import Hog
 
 pytestmark = pytest.mark.dds  # every test here starts a ROS node
 
@@ -93,24 +93,14 @@ def test_demo_out_dir_relative_to_the_caller(tmp_path):
     assert not os.path.exists(os.path.join(ROOT, 'rel'))
 
 
-def _busy():
-    while True:
-        pass
-
-
 def test_demo_records_every_sample_on_a_cold_cache_while_the_cores_are_busy(tmp_path):
     # a user's laptop after set-up, at worst: numba's cache is empty (the node compiles
     # before it subscribes) and every core is taken by other work
-    hogs = [multiprocessing.Process(target=_busy, daemon=True)
-            for _ in range(os.cpu_count() or 2)]
-    for h in hogs:
-        h.start()
-    try:
-        with tempfile.TemporaryDirectory(prefix='numba-cold-') as cache:
-            r = run_demo(tmp_path, OUT_DIR=str(tmp_path / 'out'), NUMBA_CACHE_DIR=cache)
-    finally:
-        for h in hogs:
-            h.terminate()
+    # (spawned busy processes, killed at the end: a forked child inherits the signal
+    # handlers rclpy set in this process and would outlive a SIGTERM, and pytest's exit
+    # would wait for it)
+    with Hog(), tempfile.TemporaryDirectory(prefix='numba-cold-') as cache:
+        r = run_demo(tmp_path, OUT_DIR=str(tmp_path / 'out'), NUMBA_CACHE_DIR=cache)
     text = r.stdout + r.stderr
     assert r.returncode == 0, text[-4000:]
     m = published(text)

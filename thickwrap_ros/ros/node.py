@@ -36,6 +36,7 @@ import gc
 import math
 import sys
 import threading
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
@@ -146,6 +147,7 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
         self._last_stamp = None  # of the last sample answered [s]: the counters' time
         self.skip_warned = False
         self.zero_stamp_warned = False
+        self._warn_next: dict = {}  # key -> monotonic time of the next throttled WARN
         self.emg_zero_stamp_warned = False
         self._jump_handle = None
         if self.get_parameter('use_sim_time').value:
@@ -454,15 +456,28 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
         u = msg.data
         if not math.isfinite(u):
             counts.refused += 1
-            self.get_logger().warn(
-                f'{mu.cfg.name}: excitation {u} ignored', throttle_duration_sec=5.0
-            )
+            self._warn_throttled(f'excitation {mu.cfg.name}', 5.0,
+                                 lambda: f'{mu.cfg.name}: excitation {u} ignored')
             return
         if not 0.0 <= u <= 1.0 and not mu.excitation_warned:
             self.get_logger().warn(f'{mu.cfg.name}: excitation {u} clamped to [0, 1]')
             mu.excitation_warned = True
         mu.excitation = min(1.0, max(0.0, float(u)))
         counts.applied += 1
+
+    def _warn_throttled(self, key: str, period_s: float, text) -> None:
+        """
+        Log ``text()`` at WARN, then at most once per ``period_s`` for the same ``key``.
+
+        rclpy's own throttle looks up its caller's file (``os.path.realpath``) on every call,
+        about a millisecond: on a per-sample path that alone sinks a 1 kHz stream once the
+        node warns. ``text`` is called only when the line is logged.
+        """
+        now = time.monotonic()
+        if now < self._warn_next.get(key, -math.inf):
+            return
+        self._warn_next[key] = now + period_s
+        self.get_logger().warn(text())
 
     def _sample_time(self, msg: JointState):
         stamp = msg.header.stamp
@@ -477,10 +492,9 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
     def _on_message_lost(self, info) -> None:
         """Count and log the middleware's message-lost event (a history overflow is none)."""
         self.counts.middleware_lost = info.total_count
-        self.get_logger().warn(
+        self._warn_throttled('middleware lost', 5.0, lambda: (
             f'{self.counts.topic}: the middleware lost {info.total_count_change} messages '
-            f'({info.total_count} so far)', throttle_duration_sec=5.0
-        )
+            f'({info.total_count} so far)'))
 
     def _count_gap(self, msg: JointState) -> None:
         """Count the samples missing before this one from its stamp; warn (throttled)."""
@@ -491,12 +505,11 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
         received = self.reader.received_ns  # when DDS received it (0: not known)
         missing = gaps.add(stamp.sec + 1e-9 * stamp.nanosec, received * 1e-9 if received else None)
         if missing:
-            self.get_logger().warn(
+            self._warn_throttled('lost', 5.0, lambda: (
                 f'{self.counts.topic}: {missing} samples lost before stamp '
                 f'{stamp.sec}.{stamp.nanosec:09d} (median interval {gaps.median * 1e3:.3g} ms); '
                 f'{gaps.lost} lost so far in {gaps.gaps} gaps, of {self.counts.received} '
-                'received', throttle_duration_sec=5.0
-            )
+                'received'))
 
     def _on_stale_joint_state(self, msg: JointState) -> None:
         """Drop a sample that waited past max_sample_age: the node answers newer ones."""
@@ -507,11 +520,10 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
             return
         counts.dropped_stale += 1
         self._count_gap(msg)
-        self.get_logger().warn(
+        self._warn_throttled('stale', 5.0, lambda: (
             f'{counts.topic}: behind by more than max_sample_age = {self.max_sample_age} s: '
             f'{counts.dropped_stale} stale samples dropped so far, of {counts.received} '
-            'received', throttle_duration_sec=5.0
-        )
+            'received'))
 
     def _on_joint_state(self, msg: JointState) -> None:
         counts = self.counts
@@ -557,11 +569,9 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
     def _publish(self, mu: MuscleIO, r: Reading, stamp) -> None:
         name = mu.cfg.name
         if r.restarted:
-            self.get_logger().warn(
+            self._warn_throttled(f'restart {name}', 1.0, lambda: (
                 f'{name}: stamp went back to {r.t:.3f} s: stream restarted (bag loop, '
-                f'simulator or driver reset; restart {mu.channel.restarts}); state reset',
-                throttle_duration_sec=1.0,
-            )
+                f'simulator or driver reset; restart {mu.channel.restarts}); state reset'))
         if r.ok:
             mu.solves += 1
             mu.last_status = 'OK'
@@ -570,7 +580,7 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
         else:
             mu.failures += 1
             mu.last_status = r.message
-            self.get_logger().warn(f'{name}: {r.message}', throttle_duration_sec=2.0)
+            self._warn_throttled(f'failed {name}', 2.0, lambda: f'{name}: {r.message}')
             out = conversion.to_state(r, stamp, self.frame_id, name)
         mu.state_pub.publish(out)
         if self.rerun is not None:
@@ -596,9 +606,8 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
                 pose = reading.pose
                 c = model.contour(pose)
             except (SolveError, ArithmeticError, ValueError) as exc:
-                self.get_logger().warn(
-                    f'{mu.cfg.name}: contour failed: {exc}', throttle_duration_sec=5.0
-                )
+                self._warn_throttled(f'contour {mu.cfg.name}', 5.0,
+                                     lambda exc=exc: f'{mu.cfg.name}: contour failed: {exc}')
                 continue
             contour_wanted = mu.contour_pub.get_subscription_count() > 0
             if contour_wanted or markers_wanted:

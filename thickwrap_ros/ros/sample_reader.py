@@ -29,7 +29,6 @@ import time
 import traceback
 
 from rclpy.callback_groups import CallbackGroup
-from rclpy.event_handler import EventHandler
 from rclpy.exceptions import InvalidHandle
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
@@ -40,13 +39,19 @@ POLL_PERIOD = 0.05
 
 
 class _ServedElsewhere(CallbackGroup):
-    """Callback group whose entities a SampleReader serves; executors take only the events."""
+    """
+    Callback group whose entities a SampleReader serves, its subscriptions' events included.
+
+    An executor must not wait on a subscription's events either: with the rmw here, a wait
+    set holding a subscription's event wakes on that subscription's data, so an executor
+    would spin while the reader has samples to take (a core at 1 kHz).
+    """
 
     def can_execute(self, entity) -> bool:
-        return isinstance(entity, EventHandler)
+        return False
 
     def beginning_execution(self, entity) -> bool:
-        return isinstance(entity, EventHandler)
+        return False
 
     def ending_execution(self, entity) -> None:
         pass
@@ -129,6 +134,7 @@ class SampleReader:
         name_os_thread('reader')
         context = self._node.context
         handle = self.subscription.handle
+        events = tuple(self.subscription.event_handlers)
         timeout_ns = int(POLL_PERIOD * 1e9)
         shape, wait_set = None, None
         while not self._stop.is_set() and context.ok():
@@ -138,10 +144,10 @@ class SampleReader:
                 if entities is not shape:
                     shape = entities
                     wait_set = _rclpy.WaitSet(
-                        1 + len(subs), 0, len(timers), 0, 0, 0, context.handle
+                        1 + len(subs), 0, len(timers), 0, 0, len(events), context.handle
                     )
-                if subs or timers:
-                    self._wake_all(wait_set, handle, subs, timers, timeout_ns)
+                if subs or timers or events:
+                    self._wake_all(wait_set, handle, subs, timers, timeout_ns, events)
                     continue
                 with handle:
                     wait_set.clear_entities()
@@ -184,12 +190,12 @@ class SampleReader:
                 return
             self._call(sub.callback, got[0])
 
-    def _wake_all(self, wait_set, handle, subs, timers, timeout_ns) -> None:
+    def _wake_all(self, wait_set, handle, subs, timers, timeout_ns, events=()) -> None:
         """One wake-up on the samples and the other entities: samples first, then the rest."""
         handles = [handle] + [s.handle for s in subs] + [t.handle for t in timers]
         entered = []
         try:
-            for h in handles:
+            for h in handles + list(events):
                 h.__enter__()
                 entered.append(h)
             wait_set.clear_entities()
@@ -197,7 +203,14 @@ class SampleReader:
                 wait_set.add_subscription(h)
             for t in timers:
                 wait_set.add_timer(t.handle)
+            for ev in events:
+                ev.add_to_wait_set(wait_set)
             wait_set.wait(timeout_ns)
+            for ev in events:  # the sample subscription's QoS events (message lost, ...)
+                if ev.is_ready(wait_set):
+                    data = ev.take_data()
+                    if data is not None:
+                        self._call(ev.callback, data)
             first = self._first
             self._drain(handle, [sub for sub in subs if sub in first])
             for k, sub in enumerate(subs):

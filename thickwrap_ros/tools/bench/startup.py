@@ -21,6 +21,17 @@ def _ready_s(env: dict, peer, timeout: float = 900.0) -> float:
     The end is the node's ``joint_states`` subscription seen by ``peer`` through the ROS
     graph, which the node creates only after it has compiled and checked its muscles.
     """
+    def seen():
+        infos = peer.get_subscriptions_info_by_topic('/joint_states')
+        return any(i.node_name == 'thickwrap_node' for i in infos)
+
+    # the last run's node leaves the graph only once DDS has seen it go: wait for that, or
+    # this run would end at once on the old subscription
+    end = time.monotonic() + 60.0
+    while seen() and time.monotonic() < end:
+        time.sleep(0.05)
+    if seen():
+        raise RuntimeError('a thickwrap_node is still subscribed to /joint_states')
     tmp = tempfile.mkdtemp(prefix='thickwrap_bench_start_')
     cmd = [node_executable(), '--ros-args', '-p', f'rrd_path:={os.path.join(tmp, "s.rrd")}']
     t0 = time.monotonic()
@@ -28,8 +39,7 @@ def _ready_s(env: dict, peer, timeout: float = 900.0) -> float:
                             text=True)
     try:
         while time.monotonic() - t0 < timeout:
-            infos = peer.get_subscriptions_info_by_topic('/joint_states')
-            if any(i.node_name == 'thickwrap_node' for i in infos):
+            if seen():
                 return time.monotonic() - t0
             if node.poll() is not None:
                 raise RuntimeError(f'thickwrap_node exited with {node.returncode}: '
