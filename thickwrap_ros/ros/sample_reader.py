@@ -42,9 +42,9 @@ class _ServedElsewhere(CallbackGroup):
     """
     Callback group whose entities a SampleReader serves, its subscriptions' events included.
 
-    An executor must not wait on a subscription's events either: with the rmw here, a wait
-    set holding a subscription's event wakes on that subscription's data, so an executor
-    would spin while the reader has samples to take (a core at 1 kHz).
+    An executor must not wait on a subscription's events either: an executor whose wait set
+    held the sample subscription's QoS events returned from its wait again and again while
+    samples came, with no event ready (seen with the rmw here): a core spinning at 1 kHz.
     """
 
     def can_execute(self, entity) -> bool:
