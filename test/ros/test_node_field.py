@@ -315,15 +315,17 @@ def test_two_renamed_nodes_report_distinct_diagnostics(ctx, tmp_path):
         lambda m: seen.update({s.name: s.hardware_id for s in m.status}), 10,
     )
     end = time.monotonic() + 30
-    while len(seen) < 4 and time.monotonic() < end:
+    while len(seen) < 6 and time.monotonic() < end:
         rclpy.spin_once(rx, timeout_sec=0.1)
     rx.destroy_node()
     _, log_a = stop(a)
     stop(b)
-    assert seen == {
+    assert seen == {  # a status per muscle and per input topic
         '/tw_a: deltoid': '/tw_a', '/tw_a: /joint_states': '/tw_a',
+        '/tw_a: /deltoid/excitation': '/tw_a',
         '/right/tw_b: deltoid': '/right/tw_b',
-        '/right/tw_b: /right/joint_states': '/right/tw_b',  # a status per input topic
+        '/right/tw_b: /right/joint_states': '/right/tw_b',
+        '/right/tw_b: /right/deltoid/excitation': '/right/tw_b',
     }
     # the file keyed by the old name does not apply to /tw_a: the node says so
     assert 'has no entry for /tw_a' in log_a
