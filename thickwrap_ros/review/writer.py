@@ -57,6 +57,7 @@ import os
 import pickle
 import signal
 import sys
+import threading
 import time
 import uuid
 
@@ -269,6 +270,7 @@ class Writer:
         self.kept = {m: [0, None] for m in self.muscles}  # answered samples on disk, last stamp
         self._size = 0  # bytes of the current file up to its last whole batch
         self.failed = None  # the reason the file stopped, once a write failed
+        self.abandoned = None  # the thread of a failed stream's disconnect that did not end
         self.started = False  # past start(): a failed write is announced on stdout
         self.rec = None
         self.live = None
@@ -317,7 +319,14 @@ class Writer:
         """Cut the file back to its last whole batch, say what it kept, stop writing it."""
         self.failed = write_error(self.path) or rerun_reason
         rec, self.rec = self.rec, None
-        rec.disconnect()
+        # the failed sink's disconnect may wait for ever on a write that cannot be done (seen
+        # on a loaded machine past a file-size limit): it must not stop this process from
+        # reading the node's pipe, or the node blocks on it
+        t = threading.Thread(target=rec.disconnect, name='rerun-disconnect', daemon=True)
+        t.start()
+        t.join(timeout=FLUSH_TIMEOUT_S)
+        if t.is_alive():
+            self.abandoned = t
         if os.path.isfile(self.path):
             os.truncate(self.path, self._size)
         if self.started:
@@ -699,6 +708,10 @@ def main() -> int:
                 writer.counts(rec[1], rec[2], rec[3])
     finally:
         writer.close()
+    if writer.abandoned is not None and writer.abandoned.is_alive():
+        # Rerun's exit hooks would wait on that stream again: end without them
+        sys.stdout.flush()
+        os._exit(0)
     return 0
 
 
