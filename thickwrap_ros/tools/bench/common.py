@@ -8,11 +8,13 @@ import os
 import numpy as np
 
 from ...model import motion
-from ...model.presets import default_config_path, THESIS_CONFIG
+from ...model.presets import DEFAULT_CONFIG, default_config_path, THESIS_CONFIG
 
 
 #: The preset the per-sample figures are measured on (one muscle, ``deltoid``), as before.
 THESIS = default_config_path(THESIS_CONFIG)
+#: The two-muscle shoulder preset (``process``'s figure).
+SHOULDER = default_config_path(DEFAULT_CONFIG)
 
 
 def node_executable() -> str:

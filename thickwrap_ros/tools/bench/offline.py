@@ -10,7 +10,7 @@ import time
 import numpy as np
 
 from . import proc
-from .common import abduction, THESIS
+from .common import abduction, SHOULDER, THESIS
 from ...model.presets import load_muscles
 
 
@@ -97,8 +97,9 @@ def print_writer(w: dict) -> None:
     )
 
 
-def write_abduction_bag(path: str, seconds: float, rate: float = 1000.0) -> int:
-    """Write a rosbag2 MCAP bag of the bench's abduction (with an excitation at 100 Hz)."""
+def write_abduction_bag(path: str, seconds: float, rate: float = 1000.0,
+                        muscles=('deltoid',)) -> int:
+    """Write a rosbag2 MCAP bag of the bench's abduction, each muscle's excitation at 100 Hz."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import get_typestore, Stores
 
@@ -111,21 +112,26 @@ def write_abduction_bag(path: str, seconds: float, rate: float = 1000.0) -> int:
     empty = np.array([], dtype=float)
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         js = w.add_connection('/joint_states', JS.__msgtype__, typestore=ts)
-        ex = w.add_connection('/deltoid/excitation', F64.__msgtype__, typestore=ts)
+        ex = [w.add_connection(f'/{m}/excitation', F64.__msgtype__, typestore=ts)
+              for m in muscles]
         for k in range(len(th)):
             ns = 10**9 + int(round(k * 1e9 / rate))
             if k % int(rate / 100) == 0:
                 u = 0.5 - 0.5 * math.cos(2 * math.pi * 0.05 * k / rate)
-                w.write(ex, ns, ts.serialize_cdr(F64(u), F64.__msgtype__))
+                for c in ex:
+                    w.write(c, ns, ts.serialize_cdr(F64(u), F64.__msgtype__))
             msg = JS(Hdr(Time(ns // 10**9, ns % 10**9), ''), ['shoulder_abduction'],
                      np.array([th[k]]), np.array([vel[k]]), empty)
             w.write(js, ns, ts.serialize_cdr(msg, JS.__msgtype__))
     return len(th)
 
 
-def bench_process(seconds: float) -> dict:
+def bench_process(seconds: float, config: str = SHOULDER) -> dict:
     """
     ``process`` end to end on the same generated bag: compiled path against the channel.
+
+    The bag drives every muscle of ``config`` (the shoulder preset's two muscles: the middle
+    deltoid wraps the head, the supraspinatus runs clear of it).
 
     Each run reads the bag, answers every sample, and writes the parquet table, the
     summary, review.rrd and the figures into a folder of its own, as the command does.
@@ -137,8 +143,8 @@ def bench_process(seconds: float) -> dict:
     tmp = tempfile.mkdtemp(prefix='thickwrap_bench_process_')
     try:
         path = os.path.join(tmp, 'abduction')
-        n = write_abduction_bag(path, seconds)
-        st = analysis.settings(THESIS)
+        st = analysis.settings(config)
+        n = write_abduction_bag(path, seconds, muscles=[m.name for m in st.muscles])
         analysis.analyse({'time': [0.0, 0.001], 'position': [0.1, 0.1]}, st)  # compile, warm
         out = {'seconds_of_recording': seconds, 'samples': n}
         for name, batch in (('channel', False), ('compiled', None)):
@@ -150,9 +156,9 @@ def bench_process(seconds: float) -> dict:
             out[name] = {
                 'total_s': t2 - t0,
                 'read_s': rec.read_seconds,
-                'answer_s': res[0].seconds,
+                'answer_s': sum(r.seconds for r in res),
                 'write_s': t2 - t1,
-                'compiled_samples': res[0].compiled,
+                'compiled_samples': {r.name: r.compiled for r in res},
                 'samples_per_s': n / (t2 - t0),
             }
         sps, ch = out['compiled']['samples_per_s'], out['channel']['samples_per_s']
