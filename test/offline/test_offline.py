@@ -19,7 +19,7 @@ import pytest
 
 from support import JOINT, ROOT
 from thickwrap_ros.model.presets import load_muscles, thesis_config_path
-from thickwrap_ros.offline import bag, figures, process as analysis
+from thickwrap_ros.offline import bag, cdr, figures, process as analysis
 
 THESIS = thesis_config_path()
 ARM_JOINTS = [JOINT] + [f'arm_joint_{k}' for k in range(40)]  # a 41-joint arm
@@ -254,7 +254,7 @@ def test_bag_folder_without_metadata_reads_its_mcap(tmp_path):
     exp = write_bag(bag_dir, 'mcap', n=80)
     os.remove(os.path.join(bag_dir, 'metadata.yaml'))
     rec = bag.read(bag_dir, JOINT, ['deltoid'])
-    assert rec.kind == 'mcap-stream' and rec.damage == '' and len(rec) == 80
+    assert rec.kind == 'mcap' and rec.damage == '' and len(rec) == 80
     assert_table_matches(analysis.process(bag_dir, config=THESIS)['deltoid'], channel_rows(exp))
 
 
@@ -401,9 +401,131 @@ def test_joint_state_decoder_agrees_with_rosbags():
                      'f' * int(rng.integers(0, 9))), names, *arrays)
         raw = ts.serialize_cdr(msg, JS.__msgtype__)
         back = ts.deserialize_cdr(raw, JS.__msgtype__)
-        sec, nsec, got_names, pos, vel = bag.decode_joint_state_cdr(raw)
+        sec, nsec, got_names, pos, vel = cdr.decode_one(raw)
         assert (sec, nsec) == (back.header.stamp.sec, back.header.stamp.nanosec)
         assert got_names == back.name
         assert list(pos) == list(back.position) and list(vel) == list(back.velocity)
     big_endian = bytes([0, 0, 0, 0]) + bytes(raw[4:])
-    assert bag.decode_joint_state_cdr(big_endian) is None  # left to rosbags
+    assert cdr.decode_one(big_endian) is None  # left to rosbags
+
+
+def _reference_decode(raw, joint, ts):
+    """decode_joint_states' answer, message by message with rosbags and joint_sample."""
+    from thickwrap_ros.model.joint_input import joint_sample
+
+    rows, errors, skipped = [], {}, 0
+    for log_ns, data in raw:
+        msg = ts.deserialize_cdr(data, bag.JOINT_STATE)
+        js = joint_sample(msg.name, msg.position, msg.velocity, joint)
+        if js is None:
+            skipped += 1
+            continue
+        if js.error:
+            errors[len(rows)] = js.error
+        st = msg.header.stamp
+        stamp = st.sec * 10**9 + st.nanosec if (st.sec or st.nanosec) else -1
+        rows.append((stamp, log_ns, js.position, math.nan if js.velocity is None else js.velocity))
+    return rows, errors, skipped
+
+
+def test_joint_state_decoding_at_once_agrees_with_one_by_one():
+    # runs of one layout (decoded at once) broken by every case a bag may hold: other names
+    # and orders, several joints, empty velocity, non-finite velocity, arrays that do not
+    # match, zero stamps, another driver's joint, a message of the same size but other names,
+    # and big-endian CDR
+    from rosbags.typesys import get_typestore, Stores
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    JS = ts.types['sensor_msgs/msg/JointState']
+    Hdr = ts.types['std_msgs/msg/Header']
+    Time = ts.types['builtin_interfaces/msg/Time']
+    rng = np.random.default_rng(11)
+    kinds = [
+        (['shoulder_abduction'], 1, 1),
+        (['elbow', 'shoulder_abduction'], 2, 2),
+        (['shoulder_abduction', 'elbow'], 2, 0),  # no velocities
+        (['shoulder_abduction', 'wrist'], 1, 2),  # positions do not match the names
+        (['wrist'], 1, 1),  # another joint: skipped
+        (['wrisT'], 1, 1),  # same size as 'wrist', other bytes
+        (['shoulder_abduction'], 1, 1),
+    ]
+    raw = []
+    for k in range(3000):
+        names, n_pos, n_vel = kinds[(k // 37) % len(kinds)] if k % 11 else kinds[k % 7]
+        vel = rng.normal(size=n_vel)
+        if k % 13 == 0 and n_vel:
+            vel[-1] = [math.nan, math.inf, -math.inf][k % 3]
+        sec, nsec = int(rng.integers(0, 10**6)), int(rng.integers(0, 10**9))
+        if k % 97 == 0:
+            sec = nsec = 0
+        msg = JS(Hdr(Time(sec, nsec), 'base' if k % 200 else ''), names, rng.normal(size=n_pos),
+                 vel, rng.normal(size=int(rng.integers(0, 3))))
+        data = ts.serialize_cdr(msg, JS.__msgtype__, little_endian=k % 501 != 0)
+        raw.append((10**9 + k * 10**6, data))
+    got = bag.decode_joint_states(raw, 'shoulder_abduction', ts)
+    rows, errors, skipped = _reference_decode(raw, 'shoulder_abduction', ts)
+    want = np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+    assert got['skipped'] == skipped > 0 and got['errors'] == errors and errors
+    np.testing.assert_array_equal(got['stamp_ns'], want[0])
+    np.testing.assert_array_equal(got['log_ns'], want[1])
+    np.testing.assert_array_equal(got['position'], [r[2] for r in rows])
+    np.testing.assert_array_equal(got['velocity'], [r[3] for r in rows])  # NaN == NaN here
+    assert (got['stamp_ns'] == -1).any() and np.isnan(got['velocity']).any()
+    assert got['names_seen'] >= {'wrist', 'wrisT'}
+
+
+@pytest.mark.parametrize('compression', ['NONE', 'LZ4', 'ZSTD'])
+@pytest.mark.parametrize('chunked', [True, False])
+def test_mcap_record_reader_agrees_with_the_mcap_package(tmp_path, compression, chunked):
+    # small chunks (many of them), two channels of one schema and one of another, log times
+    # out of order across and within channels, an unwanted topic
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+    from thickwrap_ros.offline import mcap_records
+
+    path = str(tmp_path / 'file.mcap')
+    rng = np.random.default_rng(3)
+    with open(path, 'wb') as fh:
+        w = Writer(fh, chunk_size=700, compression=getattr(CompressionType, compression),
+                   use_chunking=chunked)
+        w.start('ros2', 'test')
+        js = w.register_schema('sensor_msgs/msg/JointState', 'ros2msg', b'')
+        f64 = w.register_schema('std_msgs/msg/Float64', 'ros2msg', b'')
+        chans = [w.register_channel(t, 'cdr', s) for t, s in
+                 (('/joint_states', js), ('/other', js), ('/deltoid/excitation', f64))]
+        for k in range(2000):
+            c = chans[k % 3]
+            log = 10**9 + int(rng.integers(0, 10**9))
+            w.add_message(c, log_time=log, data=rng.bytes(int(rng.integers(0, 90))),
+                          publish_time=log, sequence=k)
+        w.finish()
+    wanted = lambda topics: {'/joint_states', '/deltoid/excitation'}  # noqa: E731
+    topics, data, n = mcap_records.read_messages(path, wanted)
+    want = {t: [] for t in wanted(None)}
+    with open(path, 'rb') as fh:
+        for sch, ch, msg in make_reader(fh).iter_messages(log_time_order=False):
+            if ch.topic in want:
+                want[ch.topic].append((msg.log_time, bytes(msg.data)))
+    for t in want:
+        want[t].sort(key=lambda m: m[0])  # stable: ties in file order
+    assert topics == {'/joint_states': 'sensor_msgs/msg/JointState',
+                      '/other': 'sensor_msgs/msg/JointState',
+                      '/deltoid/excitation': 'std_msgs/msg/Float64'}
+    assert data == want and n == sum(map(len, want.values())) > 1000
+
+
+def test_mcap_record_reader_leaves_damaged_files_to_the_stream_reader(tmp_path):
+    from thickwrap_ros.offline import mcap_records
+
+    bag_dir = str(tmp_path / 'cut')
+    write_bag(bag_dir, 'mcap', n=200)
+    mcap = next(os.path.join(bag_dir, f) for f in os.listdir(bag_dir) if f.endswith('.mcap'))
+    whole = open(mcap, 'rb').read()
+    topics, data, _ = mcap_records.read_messages(mcap, lambda t: set(t))
+    raw = bag._read_rosbags(bag_dir, lambda t: set(t))
+    assert topics == raw.topics and data == raw.data  # rosbags reads the same
+    for cut in (len(whole) - 1, len(whole) - 40, len(whole) // 2, 9):
+        with open(mcap, 'wb') as fh:
+            fh.write(whole[:cut])
+        with pytest.raises(mcap_records.Unreadable):
+            mcap_records.read_messages(mcap, lambda t: set(t))

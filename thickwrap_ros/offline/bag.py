@@ -49,10 +49,11 @@ from dataclasses import dataclass, field
 import math
 import os
 import sqlite3
-import struct
 import time
 
 import numpy as np
+
+from . import cdr, mcap_records
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 FLOAT64 = 'std_msgs/msg/Float64'
@@ -67,7 +68,7 @@ float64[] samples
 """
 #: The first bytes of every MCAP file (the MCAP specification, "Magic"): 0x89, "MCAP", the
 #: major version "0", CR, LF.
-MCAP_MAGIC = b'\x89MCAP0\r\n'
+MCAP_MAGIC = mcap_records.MAGIC
 
 
 class InputError(ValueError):
@@ -79,7 +80,7 @@ class Recording:
     """The driving joint's samples of one recording, as arrays (SI units)."""
 
     source: str  # path of what was read
-    kind: str  # 'mcap', 'sqlite3', 'mcap-stream' or 'csv'
+    kind: str  # 'mcap', 'sqlite3', 'mcap-stream' (a damaged MCAP file) or 'csv'
     joint_topic: str | None
     topics: dict  # every topic found: name -> message type
     t: np.ndarray  # sample time the channel sees [s]
@@ -226,16 +227,47 @@ def _mcap_in(folder: str) -> str:
     return os.path.join(folder, files[0])
 
 
+def _read_mcap_records(path: str, wanted) -> _Raw | None:
+    """Read a complete MCAP file with ``mcap_records``; None when it does not take the file."""
+    try:
+        topics, data, n = mcap_records.read_messages(path, wanted)
+    except mcap_records.Unreadable:
+        return None
+    return _Raw('mcap', topics, data, messages=n)
+
+
+def _one_mcap(folder: str) -> str | None:
+    """The bag folder's .mcap file when it holds one and no SQLite 3 file, else None."""
+    names = os.listdir(folder)
+    mcaps = [f for f in names if f.endswith('.mcap')]
+    if len(mcaps) != 1 or any(f.endswith('.db3') for f in names):
+        return None
+    return os.path.join(folder, mcaps[0])
+
+
 def read_raw(path: str, wanted) -> _Raw:
-    """Read the topics ``wanted(topics)`` asks for from a bag folder or an .mcap file."""
+    """
+    Read the topics ``wanted(topics)`` asks for from a bag folder or an .mcap file.
+
+    A complete MCAP file (alone, or the one file of a bag folder) is read with
+    ``mcap_records``; the rest with ``rosbags`` (bag folders) and the ``mcap`` stream reader
+    (bare or damaged MCAP files).
+    """
     from rosbags.rosbag2 import ReaderError
 
     if not os.path.exists(path):
         raise InputError(f'{path}: no such file or folder')
     if os.path.isfile(path):
         if path.endswith('.mcap'):
-            return _read_mcap_stream(path, wanted)
+            check_mcap_magic(path)
+            return _read_mcap_records(path, wanted) or _read_mcap_stream(path, wanted)
         raise InputError(f'{path}: not a bag folder, an .mcap file or a .csv file')
+    one = _one_mcap(path)
+    if one is not None:
+        check_mcap_magic(one)
+        raw = _read_mcap_records(one, wanted)
+        if raw is not None:
+            return raw
     if not os.path.exists(os.path.join(path, 'metadata.yaml')):
         return _read_mcap_stream(_mcap_in(path), wanted)
     try:
@@ -294,94 +326,86 @@ def excitation_at(log_ns: np.ndarray, samples: list, default: float = 0.0) -> np
     return np.where(k >= 0, vals[np.maximum(k, 0)], float(default))
 
 
-_U32 = struct.Struct('<I')
-_STAMP = struct.Struct('<iI')
-_DOUBLES: dict = {}
+def _groups(sizes: np.ndarray):
+    """Indices of the messages of each size, in their order."""
+    order = np.argsort(sizes, kind='stable')
+    cuts = np.flatnonzero(np.diff(sizes[order])) + 1
+    return np.split(order, cuts)
 
 
-def _doubles(m: int) -> struct.Struct:
-    s = _DOUBLES.get(m)
-    if s is None:
-        s = _DOUBLES[m] = struct.Struct(f'<{m}d')
-    return s
-
-
-def decode_joint_state_cdr(buf: bytes):
-    """
-    Decode the stamp, names, positions and velocities of a little-endian CDR JointState.
-
-    Returns (sec, nanosec, names, positions, velocities), or None for any other encoding
-    (the caller then uses ``rosbags``). About four times faster than ``rosbags``'
-    generated deserialiser, which with rclpy's and ``mcap-ros2-support``'s was measured
-    first (about 10, 21 and 53 us a message here); a test pins it to ``rosbags``.
-    Offsets of CDR alignment count from the end of the 4-byte encapsulation header.
-    """
-    if len(buf) < 16 or buf[0] != 0 or buf[1] != 1:
-        return None
-    sec, nsec = _STAMP.unpack_from(buf, 4)
-    p = 16 + _U32.unpack_from(buf, 12)[0]  # frame_id: length (with its NUL), bytes
-    p += -(p - 4) % 4
-    count = _U32.unpack_from(buf, p)[0]
-    p += 4
-    names = []
-    for _ in range(count):
-        p += -(p - 4) % 4
-        n = _U32.unpack_from(buf, p)[0]
-        names.append(str(buf[p + 4:p + 3 + n], 'utf-8'))
-        p += 4 + n
-    out = []
-    for _ in range(2):  # position, velocity (effort is not needed)
-        p += -(p - 4) % 4
-        m = _U32.unpack_from(buf, p)[0]
-        p += 4
-        if m:
-            p += -(p - 4) % 8
-            out.append(_doubles(m).unpack_from(buf, p))
-            p += 8 * m
-        else:
-            out.append(())
-    return sec, nsec, names, out[0], out[1]
-
-
-def decode_joint_states(raw: list, joint_name: str, typestore=None) -> dict:
+def decode_joint_states(raw: list, joint_name: str, ts=None) -> dict:
     """
     Decode (log_ns, CDR bytes) JointState messages into the joint's sample arrays.
 
-    Each message goes through ``joint_input.joint_sample``, as in the node.
+    Each message is read as ``joint_input.joint_sample`` reads it in the node. The messages
+    of one layout are decoded at once (``cdr.matching``, ``cdr.columns``); the rest one
+    by one (``cdr.decode_one``, and ``rosbags`` for what that does not read).
     """
     from ..model.joint_input import joint_sample
 
-    ts = typestore or typestore()
-    deser = ts.deserialize_cdr
-    stamp, log, pos, vel = [], [], [], []
-    errors, names_seen, skipped = {}, set(), 0
-    fast = decode_joint_state_cdr
-    nan = math.nan
-    for log_ns, data in raw:
-        dec = fast(data)
+    n = len(raw)
+    log = np.fromiter((m[0] for m in raw), np.int64, n)
+    bufs = [m[1] for m in raw]
+    keep = np.zeros(n, dtype=bool)
+    stamp = np.full(n, -1, dtype=np.int64)
+    pos = np.zeros(n)
+    vel = np.full(n, math.nan)
+    errors, names_seen, one = {}, set(), []
+
+    def take(idx, sec, nsec, position, velocity):
+        keep[idx] = True
+        stamp[idx] = np.where((sec != 0) | (nsec != 0), sec * 1_000_000_000 + nsec, -1)
+        pos[idx], vel[idx] = position, velocity
+
+    for idx in _groups(np.fromiter(map(len, bufs), np.int64, n)) if n else ():
+        try:
+            lay = cdr.layout(bufs[idx[0]])
+        except ValueError:
+            lay = None
+        if lay is None:
+            one.extend(idx.tolist())
+            continue
+        rows, same = cdr.matching([bufs[i] for i in idx], lay)
+        one.extend(idx[~same].tolist())
+        idx, rows = idx[same], rows[same]
+        js = joint_sample(lay.names, lay.position[1] * (0.0,), lay.velocity[1] * (0.0,),
+                          joint_name)
+        if js is None:
+            names_seen.update(lay.names)
+        elif js.error:
+            sec, nsec, _, _ = cdr.columns(rows, lay, 0)
+            take(idx, sec, nsec, 0.0, math.nan)
+            errors.update(dict.fromkeys(idx.tolist(), js.error))
+        else:
+            take(idx, *cdr.columns(rows, lay, lay.names.index(joint_name)))
+    deser = None
+    for i in sorted(one):
+        try:
+            dec = cdr.decode_one(bufs[i])
+        except ValueError:
+            dec = None
         if dec is None:
-            msg = deser(data, JOINT_STATE)
+            deser = deser or (ts or typestore()).deserialize_cdr
+            msg = deser(bufs[i], JOINT_STATE)
             st = msg.header.stamp
             dec = (st.sec, st.nanosec, msg.name, msg.position, msg.velocity)
         sec, nsec, names, positions, velocities = dec
         js = joint_sample(names, positions, velocities, joint_name)
         if js is None:
-            skipped += 1
             names_seen.update(names)
             continue
         if js.error:
-            errors[len(pos)] = js.error
-        stamp.append(sec * 1_000_000_000 + nsec if (sec or nsec) else -1)
-        log.append(log_ns)
-        pos.append(js.position)
-        vel.append(nan if js.velocity is None else js.velocity)
+            errors[i] = js.error
+        take(i, np.int64(sec), np.int64(nsec), js.position,
+             math.nan if js.velocity is None else js.velocity)
+    kept = np.flatnonzero(keep)
     return {
-        'stamp_ns': np.array(stamp, dtype=np.int64),
-        'log_ns': np.array(log, dtype=np.int64),
-        'position': np.array(pos, dtype=float),
-        'velocity': np.array(vel, dtype=float),
-        'errors': errors,
-        'skipped': skipped,
+        'stamp_ns': stamp[kept],
+        'log_ns': log[kept],
+        'position': pos[kept],
+        'velocity': vel[kept],
+        'errors': {int(np.searchsorted(kept, i)): e for i, e in sorted(errors.items())},
+        'skipped': int(n - len(kept)),
         'names_seen': names_seen,
     }
 

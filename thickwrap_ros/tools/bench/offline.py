@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import statistics
 import tempfile
 import time
 
@@ -124,6 +125,88 @@ def write_abduction_bag(path: str, seconds: float, rate: float = 1000.0,
                      np.array([th[k]]), np.array([vel[k]]), empty)
             w.write(js, ns, ts.serialize_cdr(msg, JS.__msgtype__))
     return len(th)
+
+
+def bench_read(seconds: float, rounds: int = 3) -> dict:
+    """
+    Reading a generated 1 kHz bag: the records and the JointState decode, each way side by side.
+
+    Per round, in turn: the MCAP file through ``rosbags``' reader and through
+    ``mcap_records``; then the joint topic's messages decoded by ``rosbags``' deserialiser,
+    by ``cdr.decode_one`` one by one, and by ``bag.decode_joint_states`` (at once). Medians
+    of ``rounds`` rounds, in microseconds a message.
+    """
+    import shutil
+
+    from ...model.joint_input import joint_sample
+    from ...offline import bag, mcap_records
+    from ...offline.cdr import decode_one
+
+    tmp = tempfile.mkdtemp(prefix='thickwrap_bench_read_')
+    try:
+        path = os.path.join(tmp, 'abduction')
+        st_muscles = [m.name for m in load_muscles(SHOULDER)]
+        write_abduction_bag(path, seconds, muscles=st_muscles)
+        mcap = next(os.path.join(path, f) for f in os.listdir(path) if f.endswith('.mcap'))
+        everything = set  # noqa: E731 - every topic
+        ts = bag.typestore()
+        times: dict = {k: [] for k in ('rosbags_read', 'records_read', 'rosbags_decode',
+                                       'one_by_one_decode', 'at_once_decode')}
+        joint = 'shoulder_abduction'
+
+        def deser(raw):
+            for _, data in raw:
+                m = ts.deserialize_cdr(data, bag.JOINT_STATE)
+                joint_sample(m.name, m.position, m.velocity, joint)
+
+        def one(raw):
+            for _, data in raw:
+                _, _, names, pos, vel = decode_one(data)
+                joint_sample(names, pos, vel, joint)
+
+        for _ in range(rounds):
+            t0 = time.perf_counter()
+            n_all = bag._read_rosbags(path, everything).messages
+            t1 = time.perf_counter()
+            _, data, _ = mcap_records.read_messages(mcap, everything)
+            t2 = time.perf_counter()
+            times['rosbags_read'].append((t1 - t0) / n_all)
+            times['records_read'].append((t2 - t1) / n_all)
+            raw = data['/joint_states']
+            for key, fn in (('rosbags_decode', deser), ('one_by_one_decode', one),
+                            ('at_once_decode', lambda r: bag.decode_joint_states(r, joint, ts))):
+                t0 = time.perf_counter()
+                fn(raw)
+                times[key].append((time.perf_counter() - t0) / len(raw))
+        med = {k: 1e6 * statistics.median(v) for k, v in times.items()}
+        return {
+            'seconds_of_recording': seconds,
+            'messages': n_all,
+            'joint_states': len(raw),
+            **{f'{k}_us': v for k, v in med.items()},
+            'spread_us': {k: [1e6 * min(v), 1e6 * max(v)] for k, v in times.items()},
+            'read_ratio': med['records_read'] / med['rosbags_read'],
+            'decode_ratio': med['at_once_decode'] / med['rosbags_decode'],
+        }
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def print_read(r: dict) -> None:
+    print(
+        f'reading a generated {r["seconds_of_recording"] / 60:.1f}-minute 1 kHz MCAP bag '
+        f'({r["messages"]} messages, {r["joint_states"]} JointStates), us a message, '
+        'medians (min-max)'
+    )
+    for key, label in (('rosbags_read', 'records: rosbags Reader'),
+                       ('records_read', 'records: mcap_records'),
+                       ('rosbags_decode', 'JointState: rosbags deserialiser'),
+                       ('one_by_one_decode', 'JointState: cdr.decode_one'),
+                       ('at_once_decode', 'JointState: decode_joint_states')):
+        lo, hi = r['spread_us'][key]
+        print(f'  {label:34s} {r[key + "_us"]:7.3f}  ({lo:.3f}-{hi:.3f})')
+    print(f'  read ratio {r["read_ratio"]:.3f}, decode ratio {r["decode_ratio"]:.3f} '
+          '(ours / rosbags)')
 
 
 def bench_process(seconds: float, config: str = SHOULDER) -> dict:
