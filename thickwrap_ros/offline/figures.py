@@ -2,7 +2,9 @@
 The figures of ``process`` and ``sweep --plot``: time series, and moment arm against angle.
 
 Each is drawn with matplotlib (Agg) and written as PNG; the thin string of the same
-geometry (b = 0, nu = 0) stands beside the thick muscle.
+geometry (b = 0, nu = 0) stands beside the thick muscle. ``process``'s figures have fixed
+margins and legend places: matplotlib's tight layout and "best" legend place draw and search
+the 20,000 points of a line again, about half of the figures' time on a long recording.
 """
 
 from __future__ import annotations
@@ -77,14 +79,14 @@ def figures(results, st, out_dir: str) -> list[str]:
             a.set_ylabel(label)
             a.grid(alpha=0.3)
             if len(series) > 1:
-                a.legend(loc='best', fontsize=8)
+                a.legend(loc='upper right', fontsize=8)
         ax[-1].set_xlabel('time since the first sample [s]')
+        fig.subplots_adjust(left=0.1, right=0.97, bottom=0.05, top=0.95, hspace=0.12)
         bad = int((r.columns['status'] != Status.OK).sum())
         fig.suptitle(
             f'{r.name}: {n} samples' + (f', {bad} not OK (gaps)' if bad else '')
             + (f'; every {every}th drawn' if every > 1 else '')
         )
-        fig.tight_layout()
         p = os.path.join(out_dir, f'{r.name}_time_series.png')
         fig.savefig(p, dpi=110)
         plt.close(fig)
@@ -106,8 +108,8 @@ def figures(results, st, out_dir: str) -> list[str]:
         ax.set_ylabel('moment arm [mm]')
         ax.set_title(f'{r.name}: moment arm against angle')
         ax.grid(alpha=0.3)
-        ax.legend(loc='best', fontsize=8, markerscale=4)
-        fig.tight_layout()
+        ax.legend(loc='upper right', fontsize=8, markerscale=4)
+        fig.subplots_adjust(left=0.1, right=0.97, bottom=0.1, top=0.93)
         p = os.path.join(out_dir, f'{r.name}_moment_arm.png')
         fig.savefig(p, dpi=110)
         plt.close(fig)
