@@ -18,8 +18,9 @@ import pyarrow.parquet as pq
 import pytest
 
 from support import JOINT, ROOT
+from thickwrap_ros.model import cdr
 from thickwrap_ros.model.presets import load_muscles, thesis_config_path
-from thickwrap_ros.offline import bag, cdr, figures, process as analysis
+from thickwrap_ros.offline import bag, figures, process as analysis
 
 THESIS = thesis_config_path()
 ARM_JOINTS = [JOINT] + [f'arm_joint_{k}' for k in range(40)]  # a 41-joint arm

@@ -38,3 +38,34 @@ def test_the_conversion_writes_every_field_from_its_reading_attribute():
     assert msg.status == Status.SOLVER_FAILED and msg.status_message == 'probe'
     assert msg.in_contact is True
     assert numeric_values(probe) == tuple(1.0 + k for k in range(len(numeric)))
+
+
+def test_the_serialized_state_and_torque_are_rclpys_bytes_in_every_alignment():
+    # the node publishes StateBytes / TorqueBytes; rclpy's serializer of the same messages is
+    # the reference, for names, frames and status messages of every length modulo 8 (the
+    # bytes have its length, and read back as the message; rclpy leaves padding unset)
+    import random
+
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+
+    rng = random.Random(5)
+    numeric = list(NUMERIC)
+    for k in range(200):
+        frame, name, joint = ('x' * rng.randrange(0, 12) for _ in range(3))
+        text = rng.choice(['', 'probe', 'ü' * rng.randrange(0, 5), 'f' * rng.randrange(0, 9)])
+        reading = Reading(
+            rng.choice(list(Status)), text, 0.0, in_contact=rng.random() < 0.5,
+            **{f.reading: rng.uniform(-1e3, 1e3) for f in numeric})
+        stamp = Time(sec=rng.randrange(0, 2**31), nanosec=rng.randrange(0, 10**9))
+        msg = conversion.to_state(reading, stamp, frame, name)
+        got = conversion.StateBytes(frame, name).pack(reading, stamp)
+        assert len(got) == len(serialize_message(msg)), (frame, name, text)
+        assert deserialize_message(got, MuscleState) == msg, (frame, name, text)
+        readings = [reading, dataclasses.replace(reading, torque=rng.uniform(-5, 5))]
+        msg = conversion.to_joint_torque(readings, stamp, frame, joint or 'j')
+        got = conversion.TorqueBytes(frame, joint or 'j').pack(readings, stamp)
+        assert len(got) == len(serialize_message(msg)), (frame, joint)
+        back = deserialize_message(got, JointState)
+        assert back == msg, (frame, joint)

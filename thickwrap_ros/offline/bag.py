@@ -53,7 +53,8 @@ import time
 
 import numpy as np
 
-from . import cdr, mcap_records
+from . import mcap_records
+from ..model import cdr
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 FLOAT64 = 'std_msgs/msg/Float64'
@@ -237,7 +238,7 @@ def _read_mcap_records(path: str, wanted) -> _Raw | None:
 
 
 def _one_mcap(folder: str) -> str | None:
-    """The bag folder's .mcap file when it holds one and no SQLite 3 file, else None."""
+    """Return the bag folder's .mcap file if it holds one and no SQLite 3 file, else None."""
     names = os.listdir(folder)
     mcaps = [f for f in names if f.endswith('.mcap')]
     if len(mcaps) != 1 or any(f.endswith('.db3') for f in names):
@@ -327,7 +328,7 @@ def excitation_at(log_ns: np.ndarray, samples: list, default: float = 0.0) -> np
 
 
 def _groups(sizes: np.ndarray):
-    """Indices of the messages of each size, in their order."""
+    """Return the indices of the messages of each size, in their order."""
     order = np.argsort(sizes, kind='stable')
     cuts = np.flatnonzero(np.diff(sizes[order])) + 1
     return np.split(order, cuts)

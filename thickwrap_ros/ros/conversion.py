@@ -5,20 +5,72 @@ Nothing here touches DDS: ``to_state`` fills a ``thickwrap_msgs/MuscleState`` fr
 ``Reading``, field by field from ``solver.fields``, and ``to_contour`` and ``to_markers``
 build the contour and the RViz scene. Every float written to a message is a finite
 Python float (rclpy aborts the process on an int in a float64 field).
+
+The two messages of every sample (a muscle's state, the joint torque) are published as
+their serialized bytes (``StateBytes``, ``TorqueBytes``; rclpy's ``Publisher.publish``
+takes bytes): filling a MuscleState field by field through rclpy's checked setters and
+converting it for the middleware cost about 65 us a sample, packing its CDR bytes with one
+``struct`` call a few (``python -m thickwrap_ros bench --pair-only``). Tests pin the bytes
+to ``rclpy.serialization.serialize_message`` of the same message, in every alignment.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import struct
+from typing import NamedTuple
+
+from builtin_interfaces.msg import Time
 
 from geometry_msgs.msg import Point
 from sensor_msgs.msg import JointState
 from thickwrap_msgs.msg import MuscleContour, MuscleState
 from visualization_msgs.msg import Marker, MarkerArray
 
+from ..model import cdr
 from ..review.colours import colour as rgb255
 from ..solver.channel import Reading
 from ..solver.fields import FIELDS
+
+
+class Stamp(NamedTuple):
+    """A header stamp as read from a message's bytes (builtin_interfaces/Time's fields)."""
+
+    sec: int
+    nanosec: int
+
+
+class Header(NamedTuple):
+    stamp: Stamp
+
+
+class TakenJointState(NamedTuple):
+    """The fields of a sensor_msgs/JointState the node reads, from its CDR bytes."""
+
+    header: Header
+    name: list
+    position: tuple
+    velocity: tuple
+
+
+def joint_state_of(data: bytes):
+    """
+    Return the JointState in ``data`` (serialized, as the middleware gives it).
+
+    Little-endian CDR (what every rmw of Jazzy writes) is read by ``model.cdr.decode_one``,
+    a few microseconds where rclpy's message object costs tens; anything else by rclpy.
+    """
+    try:
+        dec = cdr.decode_one(data)
+    except ValueError:
+        dec = None
+    if dec is None:
+        from rclpy.serialization import deserialize_message
+
+        return deserialize_message(data, JointState)
+    sec, nanosec, names, position, velocity = dec
+    return TakenJointState(Header(Stamp(sec, nanosec)), names, position, velocity)
 
 
 #: The output fields (``solver.fields``) and the Reading attributes behind them.
@@ -57,6 +109,101 @@ def to_joint_torque(readings, stamp, frame_id: str, joint_name: str,
     return msg
 
 
+#: The 4-byte encapsulation header of little-endian CDR (what rmw serializes to).
+CDR_LE = b'\x00\x01\x00\x00'
+_STAMP = struct.Struct('<iI')
+_U32 = struct.Struct('<I')
+_CODES = {'float64': (8, 'd'), 'bool': (1, '?'), 'uint8': (1, 'B')}
+
+
+def cdr_string(text: str, offset: int) -> bytes:
+    """Return the CDR bytes of a string at ``offset``: padding, length, bytes, NUL."""
+    data = text.encode('utf-8') + b'\0'
+    return b'\0' * (-offset % 4) + _U32.pack(len(data)) + data
+
+
+def _fields_struct(kinds, offset: int) -> tuple[struct.Struct, int]:
+    """Return a Struct of primitive fields from ``offset`` (CDR padding), and its end."""
+    fmt = '<'
+    for kind in kinds:
+        size, code = _CODES[kind]
+        pad = -offset % size
+        fmt += 'x' * pad + code
+        offset += pad + size
+    return struct.Struct(fmt), offset
+
+
+class StateBytes:
+    """
+    Serialize one muscle's MuscleState from a Reading (the fields of ``solver.fields``).
+
+    The header's frame_id and the name are fixed per instance: they and their padding are
+    packed once; per sample one Struct packs the stamp's neighbours, the primitive fields,
+    and the status message follows (the message's last field).
+    """
+
+    def __init__(self, frame_id: str, name: str):
+        frame = cdr_string(frame_id, 8)  # after the stamp
+        self._strings = frame + cdr_string(name, 8 + len(frame))
+        self._body, self._message_at = _fields_struct(
+            (f.kind for f in FIELDS[:-1]), 8 + len(self._strings)
+        )
+        self._readers = tuple(f.reading for f in FIELDS[:-1])
+
+    def pack(self, reading: Reading, stamp) -> bytes:
+        """Return the serialized MuscleState of ``reading`` at ``stamp`` (sec, nanosec)."""
+        return b''.join((
+            CDR_LE, _STAMP.pack(stamp.sec, stamp.nanosec), self._strings,
+            self._body.pack(*[getattr(reading, a) for a in self._readers]),
+            cdr_string(reading.message, self._message_at),
+        ))
+
+
+class TorqueBytes:
+    """
+    Serialize the joint-torque JointState of ``to_joint_torque``.
+
+    The one joint, its position, velocity and effort = the sum of the muscles' torques [N m].
+    """
+
+    def __init__(self, frame_id: str, joint_name: str):
+        frame = cdr_string(frame_id, 8)
+        off = 8 + len(frame)
+        count = b'\0' * (-off % 4) + _U32.pack(1)  # the names: one
+        head = frame + count + cdr_string(joint_name, off + len(count))
+        off = 8 + len(head)
+        pad = -off % 4
+        # position, velocity, effort: a length of 1 each (aligned to 4), then the double (to 8)
+        fmt, off = '<' + 'x' * pad, off + pad
+        for _ in range(3):
+            fmt += 'I'
+            off += 4
+            fmt += 'x' * (-off % 8) + 'd'
+            off += -off % 8 + 8
+        self._head, self._arrays = head, struct.Struct(fmt)
+
+    def pack(self, readings, stamp) -> bytes:
+        """Return the serialized JointState of the readings (the first gives the joint's state)."""
+        effort = math.fsum(r.torque for r in readings)
+        r = readings[0]
+        return b''.join((
+            CDR_LE, _STAMP.pack(stamp.sec, stamp.nanosec), self._head,
+            self._arrays.pack(1, r.theta, 1, r.theta_dot, 1, effort),
+        ))
+
+
+@functools.lru_cache(maxsize=256)
+def state_bytes(frame_id: str, name: str) -> StateBytes:
+    """Return the ``StateBytes`` of a frame and a muscle (made once; both may change)."""
+    return StateBytes(frame_id, name)
+
+
+@functools.lru_cache(maxsize=64)
+def torque_bytes(frame_id: str, joint_name: str) -> TorqueBytes:
+    """Return the ``TorqueBytes`` of a frame and a joint (made once)."""
+    return TorqueBytes(frame_id, joint_name)
+
+
 def points(xy) -> list:
     """Return geometry_msgs/Point (z = 0) for an (n, 2) array of x, y [m]."""
     xy = xy.tolist() if hasattr(xy, 'tolist') else [(float(x), float(y)) for x, y in xy]
@@ -66,7 +213,7 @@ def points(xy) -> list:
 def to_contour(stamp, frame_id: str, name: str, contour) -> MuscleContour:
     """Build a MuscleContour from a (3, n, 2) contour (centerline, outer, inner) [m]."""
     msg = MuscleContour()
-    msg.header.stamp = stamp
+    msg.header.stamp = Time(sec=stamp.sec, nanosec=stamp.nanosec)
     msg.header.frame_id = frame_id
     msg.name = name
     msg.centerline, msg.outer_boundary, msg.inner_boundary = (points(c) for c in contour)

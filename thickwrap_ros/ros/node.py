@@ -98,7 +98,6 @@ class MuscleIO:
         self.excitation_counts = ExcitationCounts(f'{name}/excitation')  # named once subscribed
         self.latest = None  # (stamp msg, Reading, Model) of the last OK reading
         self.latest_published = None
-        self.ok_message = MuscleState()  # reused for OK readings (publish copies it)
         self.solves = 0
         self.failures = 0
         self.last_status = 'none yet'
@@ -259,11 +258,11 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
                 f'the compiled per-sample call is off ({reason}); every sample goes through '
                 'the Python channel (the same answers, at more CPU per sample)'
             )
-        self._torque_message = JointState()  # reused (publish copies it)
         self._bone_cache = None
         self.reader = SampleReader(
             self, JointState, 'joint_states', self._on_joint_state, qos,
             event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_message_lost),
+            decode=conversion.joint_state_of,
         )
         self.counts.topic = self.reader.subscription.topic_name
         self.reader.stale_after_s = self.max_sample_age
@@ -560,11 +559,8 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
         else:
             counts.answered += 1
         if all(r.ok for r in readings):
-            self.torque_pub.publish(
-                conversion.to_joint_torque(
-                    readings, stamp, self.frame_id, self.model.joint.name, self._torque_message
-                )
-            )
+            torque = conversion.torque_bytes(self.frame_id, self.model.joint.name)
+            self.torque_pub.publish(torque.pack(readings, stamp))
 
     def _publish(self, mu: MuscleIO, r: Reading, stamp) -> None:
         name = mu.cfg.name
@@ -576,13 +572,11 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
             mu.solves += 1
             mu.last_status = 'OK'
             mu.latest = (stamp, r, mu.channel.model)
-            out = conversion.to_state(r, stamp, self.frame_id, name, mu.ok_message)
         else:
             mu.failures += 1
             mu.last_status = r.message
             self._warn_throttled(f'failed {name}', 2.0, lambda: f'{name}: {r.message}')
-            out = conversion.to_state(r, stamp, self.frame_id, name)
-        mu.state_pub.publish(out)
+        mu.state_pub.publish(conversion.state_bytes(self.frame_id, name).pack(r, stamp))
         if self.rerun is not None:
             values = values_of(r) if r.ok else None
             self.rerun.sample(name, r.t, int(r.status), r.in_contact, r.message, values)

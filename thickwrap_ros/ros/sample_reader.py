@@ -16,10 +16,13 @@ subscription the samples depend on (``before_samples``, the EMG of EMG-driven mu
 instead drained before each sample, so that a sample finds every message of it that came
 before the sample did, however long a backlog of samples takes to drain.
 
+The wait set holds the subscriptions alone, since each entity in it costs every wake-up:
+the timers are checked when the next of them is due (at least every POLL_PERIOD), which
+ends the wait, and the sample subscription's QoS events are polled then too.
+
 The entities belong to the node (``ros2 node info`` lists them) but sit in a callback
-group that executors serve only the subscriptions' events of (a lost message, an
-incompatible QoS: rare, and no part of the hot path); the node's other entities
-(services, parameter events, clock jumps) stay with the executor.
+group that executors do not serve; the node's other entities (services, parameter events,
+clock jumps) stay with the executor.
 """
 
 from __future__ import annotations
@@ -34,8 +37,23 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from ..review.threads import name_os_thread
 
-#: Longest wait between checks of the stop flag [s].
+#: Longest wait between checks of the stop flag, and between polls of the events [s].
 POLL_PERIOD = 0.05
+
+
+#: Shortest time until the next check of the timers [s] (a timer that stays due, e.g.
+#: with a clock that jumped, must not make the thread spin).
+MIN_CHECK = 0.0005
+
+
+def _timeout_ns(timers) -> int:
+    """Until the next timer is due, within [MIN_CHECK, POLL_PERIOD] [ns]."""
+    timeout = int(POLL_PERIOD * 1e9)
+    for tmr in timers:
+        due = tmr.time_until_next_call()
+        if due is not None:
+            timeout = min(timeout, max(int(MIN_CHECK * 1e9), due))
+    return timeout
 
 
 class _ServedElsewhere(CallbackGroup):
@@ -66,14 +84,19 @@ class SampleReader:
     ``add_subscription`` and ``add_timer`` put more entities on the same thread; they may
     be called before or after ``start()`` (the next wake-up waits on them).
 
+    With ``decode``, the samples are taken as their serialized bytes and ``decode(bytes)``
+    gives the message the callback receives (``conversion.joint_state_of``).
+
     With ``stale_after_s`` > 0, a message that waited in the queue longer than that (from
     its DDS receive time to the take) goes to ``on_stale(msg)`` instead of the callback.
     ``received_ns`` is that receive time of the sample being answered (or dropped).
     """
 
-    def __init__(self, node, msg_type, topic: str, callback, qos, event_callbacks=None):
+    def __init__(self, node, msg_type, topic: str, callback, qos, event_callbacks=None,
+                 decode=None):
         self._node = node
         self._msg_type = msg_type
+        self._decode = decode
         self._callback = callback
         self.stale_after_s = 0.0
         self.on_stale = None
@@ -135,25 +158,21 @@ class SampleReader:
         context = self._node.context
         handle = self.subscription.handle
         events = tuple(self.subscription.event_handlers)
-        timeout_ns = int(POLL_PERIOD * 1e9)
-        shape, wait_set = None, None
+        shape, wait_set, next_check = None, None, 0.0
         while not self._stop.is_set() and context.ok():
             entities = self._entities
             subs, timers = entities
             try:
                 if entities is not shape:
-                    shape = entities
-                    wait_set = _rclpy.WaitSet(
-                        1 + len(subs), 0, len(timers), 0, 0, len(events), context.handle
-                    )
-                if subs or timers or events:
-                    self._wake_all(wait_set, handle, subs, timers, timeout_ns, events)
-                    continue
-                with handle:
-                    wait_set.clear_entities()
-                    wait_set.add_subscription(handle)
-                    wait_set.wait(timeout_ns)
-                    self._drain(handle)
+                    shape, next_check = entities, 0.0
+                    wait_set = _rclpy.WaitSet(1 + len(subs), 0, 0, 0, 0, 0, context.handle)
+                now = time.monotonic()
+                if now >= next_check:  # the timers that are due, and the events
+                    self._serve_timers(timers)
+                    self._poll_events(events)
+                    next_check = now + 1e-9 * _timeout_ns(timers)
+                timeout_ns = int(1e9 * (next_check - time.monotonic()))
+                self._wake(wait_set, handle, subs, max(0, timeout_ns))
             except InvalidHandle:
                 if entities is not self._entities:
                     continue  # a timer was removed while the thread waited on it
@@ -166,21 +185,81 @@ class SampleReader:
                     )
                 return
 
+    def _wake(self, wait_set, handle, subs, timeout_ns: int) -> None:
+        """One wait on the subscriptions; then the samples (after ``first``), then the rest."""
+        handles = [handle] + [sub.handle for sub in subs]
+        entered = []
+        try:
+            for h in handles:
+                h.__enter__()
+                entered.append(h)
+            wait_set.clear_entities()
+            for h in handles:
+                wait_set.add_subscription(h)
+            wait_set.wait(timeout_ns)
+            first = self._first
+            self._drain(handle, [sub for sub in subs if sub in first])
+            for k, sub in enumerate(subs):
+                if sub not in first and wait_set.is_ready('subscription', 1 + k):
+                    got = sub.handle.take_message(sub.msg_type, False)
+                    if got is not None:
+                        self._call(sub.callback, got[0])
+        finally:
+            for h in reversed(entered):
+                h.__exit__(None, None, None)
+
+    def _serve_timers(self, timers) -> None:
+        """Call the timers that are ready (on their own clocks: sim time too)."""
+        for tmr in timers:
+            with tmr.handle:
+                ready = tmr.handle.is_timer_ready()
+                if ready:
+                    tmr.handle.call_timer()
+            if ready:
+                self._call(tmr.callback)
+
+    def _poll_events(self, events) -> None:
+        """
+        Take the sample subscription's QoS events (a lost message, an incompatible QoS).
+
+        They are polled, not waited on (module docstring); a status whose count did not
+        change calls nothing.
+        """
+        for ev in events:
+            with ev:
+                data = ev.take_data()
+            if data is not None and getattr(data, 'total_count_change', 1):
+                self._call(ev.callback, data)
+
     def _drain(self, handle, first=()) -> None:
         """Take and answer every queued sample, each after the queued messages of ``first``."""
-        take, msg_type = handle.take_message, self._msg_type
+        take, msg_type, decode = handle.take_message, self._msg_type, self._decode
         while not self._stop.is_set():
             for sub in first:
                 self._drain_other(sub)
-            got = take(msg_type, False)
+            got = take(msg_type, decode is not None)
             if got is None:
                 return
             limit = self.stale_after_s
             self.received_ns = got[1]['received_timestamp']
-            if limit and time.time_ns() - self.received_ns > limit * 1e9:
-                self._call(self.on_stale, got[0])
+            msg = got[0] if decode is None else self._decoded(got[0])
+            if msg is None:
                 continue
-            self._call(self._callback, got[0])
+            if limit and time.time_ns() - self.received_ns > limit * 1e9:
+                self._call(self.on_stale, msg)
+                continue
+            self._call(self._callback, msg)
+
+    def _decoded(self, data: bytes):
+        """Return the message in ``data`` (``decode``), or None (logged) if unreadable."""
+        try:
+            return self._decode(data)
+        except Exception as exc:  # noqa: BLE001 - one bad message must not stop the stream
+            self._node.get_logger().error(
+                f'{self.subscription.topic_name}: unreadable message ({exc})',
+                throttle_duration_sec=5.0,
+            )
+            return None
 
     def _drain_other(self, sub) -> None:
         """Take and answer every queued message of another subscription."""
@@ -189,42 +268,6 @@ class SampleReader:
             if got is None:
                 return
             self._call(sub.callback, got[0])
-
-    def _wake_all(self, wait_set, handle, subs, timers, timeout_ns, events=()) -> None:
-        """One wake-up on the samples and the other entities: samples first, then the rest."""
-        handles = [handle] + [s.handle for s in subs] + [t.handle for t in timers]
-        entered = []
-        try:
-            for h in handles + list(events):
-                h.__enter__()
-                entered.append(h)
-            wait_set.clear_entities()
-            for h in handles[: 1 + len(subs)]:
-                wait_set.add_subscription(h)
-            for t in timers:
-                wait_set.add_timer(t.handle)
-            for ev in events:
-                ev.add_to_wait_set(wait_set)
-            wait_set.wait(timeout_ns)
-            for ev in events:  # the sample subscription's QoS events (message lost, ...)
-                if ev.is_ready(wait_set):
-                    data = ev.take_data()
-                    if data is not None:
-                        self._call(ev.callback, data)
-            first = self._first
-            self._drain(handle, [sub for sub in subs if sub in first])
-            for k, sub in enumerate(subs):
-                if sub not in first and wait_set.is_ready('subscription', 1 + k):
-                    got = sub.handle.take_message(sub.msg_type, False)
-                    if got is not None:
-                        self._call(sub.callback, got[0])
-            for k, tmr in enumerate(timers):
-                if wait_set.is_ready('timer', k) and tmr.handle.is_timer_ready():
-                    tmr.handle.call_timer()
-                    self._call(tmr.callback)
-        finally:
-            for h in reversed(entered):
-                h.__exit__(None, None, None)
 
     def _call(self, callback, *args) -> None:
         try:

@@ -129,7 +129,7 @@ def write_abduction_bag(path: str, seconds: float, rate: float = 1000.0,
 
 def bench_read(seconds: float, rounds: int = 3) -> dict:
     """
-    Reading a generated 1 kHz bag: the records and the JointState decode, each way side by side.
+    Measure reading a generated 1 kHz bag: records and JointState decode, side by side.
 
     Per round, in turn: the MCAP file through ``rosbags``' reader and through
     ``mcap_records``; then the joint topic's messages decoded by ``rosbags``' deserialiser,
@@ -140,7 +140,7 @@ def bench_read(seconds: float, rounds: int = 3) -> dict:
 
     from ...model.joint_input import joint_sample
     from ...offline import bag, mcap_records
-    from ...offline.cdr import decode_one
+    from ...model.cdr import decode_one
 
     tmp = tempfile.mkdtemp(prefix='thickwrap_bench_read_')
     try:

@@ -1,17 +1,21 @@
 """
 sensor_msgs/JointState from little-endian CDR bytes, one message at a time or many at once.
 
+The node reads its samples with ``decode_one`` (``ros.conversion.joint_state_of``: the
+message's bytes as the middleware gives them, without building rclpy's message object),
+and ``process`` reads a bag's with ``matching`` and ``columns`` (``offline.bag``).
+
 A JointState's CDR layout is fixed while its names and array lengths repeat: every byte
 but the stamp and the doubles is then the same from message to message. A bag's joint
-topic is usually one driver's stream, so ``decode_many`` takes each run of messages of one
-length, finds the layout once (``layout``), checks the fixed bytes of all of them against
-the first in one numpy comparison, and reads the stamps and the joint's position and
-velocity as columns of the messages' bytes. Messages that differ from their group's first
+topic is usually one driver's stream, so ``offline.bag.decode_joint_states`` takes each
+run of messages of one length, finds the layout once (``layout``), checks the fixed bytes
+of all of them against the first in one numpy comparison (``matching``), and reads the
+stamps and the joint's position and velocity as columns of the bytes (``columns``). Messages that differ from their group's first
 (other names, other lengths, another encoding) are decoded one by one (``decode_one``),
 and what ``decode_one`` does not take (big-endian CDR) is left to the caller.
 
 Measured on a 600,000-message bag of one joint (``python -m thickwrap_ros bench
---read-only``): ``rosbags``' deserialiser, ``decode_one`` and ``decode_many`` side by
+--read-only``): ``rosbags``' deserialiser, ``decode_one`` and the decode at once side by
 side; ``docs/performance.md`` gives the figures.
 
 CDR alignment offsets count from the end of the 4-byte encapsulation header; a sequence
@@ -115,8 +119,10 @@ def fixed_bytes(lay: Layout, size: int) -> np.ndarray:
 
 def matching(bufs: list, lay: Layout):
     """
-    (rows, same) of messages of one size: their bytes as an (n, size) array, and which
-    share the fixed bytes of the first, whose layout is ``lay``.
+    Return (rows, same) of messages of one size.
+
+    ``rows``: their bytes as an (n, size) array; ``same``: which share the fixed bytes of
+    the first, whose layout is ``lay``.
     """
     size = len(bufs[0])
     rows = np.frombuffer(b''.join(bufs), dtype=np.uint8).reshape(len(bufs), size)
@@ -126,7 +132,7 @@ def matching(bufs: list, lay: Layout):
 
 def columns(rows: np.ndarray, lay: Layout, k: int):
     """
-    (sec, nanosec, position, velocity) of the joint at index ``k`` in every row of ``matching``.
+    Return (sec, nanosec, position, velocity) of joint ``k`` in every row of ``matching``.
 
     Velocity is NaN where the message gives none or a non-finite one (as
     ``joint_input.joint_sample``).
