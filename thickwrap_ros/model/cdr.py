@@ -12,7 +12,8 @@ run of messages of one length, finds the layout once (``layout``), checks the fi
 of all of them against the first in one numpy comparison (``matching``), and reads the
 stamps and the joint's position and velocity as columns of the bytes (``columns``).
 Messages that differ from their group's first (other names, other lengths, another
-encoding) are decoded one by one (``decode_one``), and what ``decode_one`` does not take (big-endian CDR) is left to the caller.
+encoding) are decoded one by one (``decode_one``), and what ``decode_one`` does not
+take (big-endian CDR) is left to the caller.
 
 Measured on a 600,000-message bag of one joint (``python -m thickwrap_ros bench
 --read-only``): ``rosbags``' deserialiser, ``decode_one`` and the decode at once side by
