@@ -22,7 +22,7 @@ from . import constraints, fast, kernel, wrap
 from .drives import HumerusDrive
 from .jit import jit
 from .surface import Frame, Surface
-from .thickness import Profile, ProfilePoint
+from .thickness import Profile, profile_point, ProfilePoint
 
 #: Newton stops when max|g| <= NEWTON_TOL * l0.
 NEWTON_TOL = 1e-12
@@ -359,16 +359,12 @@ class Model:
 
         def free(start, direction, s0, s1, n):
             ex, ey = direction
-            nx, ny = ey, -ex  # e_C_perp = e_C turned by -90 degrees
-            out = np.empty((3, n, 2))
-            for k, s in enumerate(np.linspace(s0, s1, n)):
-                b = prof.at(float(s), eps).b
-                t = s - s0
-                cx, cy = start[0] + t * ex, start[1] + t * ey
-                out[0, k] = (cx, cy)
-                out[1, k] = (cx + b * nx, cy + b * ny)
-                out[2, k] = (cx - b * nx, cy - b * ny)
-            return out
+            s = np.linspace(s0, s1, n)
+            args = prof.kernel_args
+            b = np.array([profile_point(args, float(x), eps)[0] for x in s])  # ProfilePoint.b
+            c = np.asarray(start, dtype=float) + np.outer(s - s0, (ex, ey))
+            off = np.outer(b, (ey, -ex))  # b e_C_perp, e_C turned by -90 degrees
+            return np.stack([c, c + off, c - off])
 
         if not pose.in_contact:  # free straight muscle (contact.py)
             return free(pose.o, pose.e_cb, 0.0, pose.length, n_wrap + 2 * n_free - 2)

@@ -16,9 +16,11 @@ Measured side by side in one run on this machine:
    receives /deltoid/state, with Rerun logging on and off, beside the same pipeline with
    a bare rclpy relay in place of the node and with no process in between;
 5. how much a busy thread is frozen by the machine itself, which bounds every latency here;
-6. ``process`` on a generated 1 kHz MCAP bag (10 minutes; 5 s with ``--smoke``), end to
-   end (reading, tables, summary, review.rrd, figures), with the compiled trajectory path
-   and with every sample fed one by one through the channel, side by side;
+6. reading a generated 1 kHz MCAP bag of the shoulder's two muscles (10 minutes; 5 s with
+   ``--smoke``), its records and its JointState decode each way side by side (``read``),
+   and ``process`` on it end to end (reading, tables, summary, review.rrd, figures), with
+   the compiled trajectory path and with every sample fed one by one through the channel
+   (``process.speedup``; ``--offline-only`` runs just these);
 7. the node's start-up, launch to subscribed: on an empty numba cache, after ``compile``
    and warm (``--startup-only`` runs just this);
 8. the Rerun writer process alone (``--writer-seconds``, default 600; ``--writer-only`` runs
@@ -57,7 +59,8 @@ from .node import (
     print_pair,
     print_stalls,
 )
-from .offline import bench_process, bench_writer, print_process, print_writer
+from .offline import (bench_process, bench_read, bench_writer, print_process, print_read,
+                      print_writer)
 from .solver import bench_beads, bench_cold, bench_outline, bench_tracker, CONVERGED_STEPS
 from .startup import bench_startup, print_startup
 
@@ -83,13 +86,19 @@ def run(smoke: bool, node_seconds: float, pair_seconds: float = 15.0,
     if not smoke:
         out['node_rerun_off'] = bench_node(node_seconds, rerun=False)
         out['dds_baseline'] = bench_node(node_seconds, pipeline='direct')
-    out['process'] = bench_process(5.0 if smoke else 600.0)
+    out.update(run_offline(smoke))
     out['source'] = bench_source_rate(2.0 if smoke else 30.0)
     out['startup'] = bench_startup(smoke)
     out['emg'] = bench_emg(seconds=1.0 if smoke else 30.0)
     out['emg_latency'] = bench_latency(2.0 if smoke else 20.0)
     out.update(run_lost(smoke, pair_seconds, pair_rounds))
     return out
+
+
+def run_offline(smoke: bool) -> dict:
+    """Read a generated bag each way, and ``process`` it compiled and one by one."""
+    seconds = 5.0 if smoke else 600.0
+    return {'read': bench_read(seconds, 1 if smoke else 3), 'process': bench_process(seconds)}
 
 
 def run_lost(smoke: bool, seconds: float = 15.0, rounds: int = 2) -> dict:
@@ -206,6 +215,7 @@ def print_table(r: dict) -> None:
             f'{x["latency_p99_ms"]:8.2f}  {100 * x["over_5ms_fraction"]:5.1f} %  '
             f'{100 * x["cpu_fraction"]:3.0f} %'
         )
+    print_read(r['read'])
     print_process(r['process'])
     print_startup(r['startup'])
     src = r['source']
@@ -285,6 +295,15 @@ def main(args) -> int:
             print_crash(r['crash'])
             print_hog(r['hog'])
         return 0
+    if getattr(args, 'offline_only', False):
+        r = run_offline(args.smoke)
+        if args.json:
+            json.dump(r, sys.stdout, indent=1, default=float)
+            sys.stdout.write('\n')
+        else:
+            print_read(r['read'])
+            print_process(r['process'])
+        return 0
     if getattr(args, 'writer_only', False):
         w = bench_writer(writer_s)
         if args.json:
@@ -359,6 +378,9 @@ def main(args) -> int:
                 k: r['process'][k]
                 for k in ('samples_per_s', 'channel_samples_per_s', 'speedup', 'one_hour_1khz_s')
             },
+            'read': {k: r['read'][k] for k in ('records_read_us', 'rosbags_read_us',
+                                               'at_once_decode_us', 'rosbags_decode_us',
+                                               'read_ratio', 'decode_ratio')},
             **summary(r),
             **lost_keys(r),
             'details': r,
@@ -419,6 +441,10 @@ def add_parser(sub) -> None:
     )
     bp.add_argument(
         '--emg-only', action='store_true', help='run only the live EMG chain figure'
+    )
+    bp.add_argument(
+        '--offline-only', action='store_true',
+        help='run only the bag reading and the process figures (a 10-minute 1 kHz bag)',
     )
     bp.add_argument(
         '--startup-only', action='store_true',
