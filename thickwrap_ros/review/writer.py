@@ -678,7 +678,14 @@ def _nice_step(top: float) -> float:
     return float(10.0 * mag)
 
 
+#: Rerun's log filter for the writer unless RUST_LOG is set: its file sink warns of every
+#: file written without a footer, which is how this writer bounds a crash's loss
+#: (``docs/performance.md``; ``recover`` writes a copy with one).
+RUST_LOG = 'warn,re_log_encoding::rrd::file_sink=error'
+
+
 def main() -> int:
+    os.environ.setdefault('RUST_LOG', RUST_LOG)  # read by rerun when it is first imported
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # past a file-size limit: a failed write
