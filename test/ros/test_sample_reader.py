@@ -81,3 +81,45 @@ def test_a_callback_failing_at_shutdown_is_not_reported():
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_serialized_samples_are_decoded_and_an_unreadable_one_is_counted():
+    # with ``decode`` the reader takes the bytes; a message decode refuses is counted and
+    # skipped, and the stream goes on; a timer on the reader fires beside the samples
+    from rclpy.serialization import deserialize_message
+
+    rclpy.init()
+    try:
+        node = rclpy.create_node('sample_reader_decode_test')
+        peer = rclpy.create_node('sample_reader_decode_peer')
+        got, ticks = [], []
+
+        def decode(data):
+            msg = deserialize_message(data, Float64)
+            if msg.data == 7.0:
+                raise ValueError('seven')
+            return msg
+
+        reader = SampleReader(node, Float64, '/sample_reader_decode', lambda m: got.append(m.data),
+                              100, decode=decode)
+        reader.add_timer(0.05, lambda: ticks.append(time.monotonic()))
+        pub = peer.create_publisher(Float64, '/sample_reader_decode', 100)
+        reader.start()
+        end = time.monotonic() + 10.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < end:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        for k in range(1, 21):
+            pub.publish(Float64(data=float(k)))
+            time.sleep(0.01)
+        end = time.monotonic() + 10.0
+        while len(got) < 19 and time.monotonic() < end:
+            time.sleep(0.05)
+        reader.stop()
+        assert got == [float(k) for k in range(1, 21) if k != 7]
+        assert reader.unreadable == 1
+        assert len(ticks) >= 5  # the timer ran while samples came and between them
+        node.destroy_node()
+        peer.destroy_node()
+    finally:
+        rclpy.try_shutdown()

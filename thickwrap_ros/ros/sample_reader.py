@@ -27,6 +27,7 @@ clock jumps) stay with the executor.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 import traceback
@@ -97,6 +98,8 @@ class SampleReader:
         self._node = node
         self._msg_type = msg_type
         self._decode = decode
+        self.unreadable = 0  # messages ``decode`` could not read
+        self._unreadable_logged = -math.inf
         self._callback = callback
         self.stale_after_s = 0.0
         self.on_stale = None
@@ -255,10 +258,14 @@ class SampleReader:
         try:
             return self._decode(data)
         except Exception as exc:  # noqa: BLE001 - one bad message must not stop the stream
-            self._node.get_logger().error(
-                f'{self.subscription.topic_name}: unreadable message ({exc})',
-                throttle_duration_sec=5.0,
-            )
+            self.unreadable += 1
+            now = time.monotonic()
+            if now >= self._unreadable_logged + 5.0:  # throttled here: rclpy's costs ~1 ms
+                self._unreadable_logged = now
+                self._node.get_logger().error(
+                    f'{self.subscription.topic_name}: unreadable message ({exc}); '
+                    f'{self.unreadable} so far'
+                )
             return None
 
     def _drain_other(self, sub) -> None:
