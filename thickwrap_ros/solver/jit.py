@@ -6,9 +6,10 @@ numba's ``njit`` where numba is installed, the identity where it is not.
 plain Python, and the solver takes the reference path (scipy's ``solve_ivp`` for the inner
 integration, ``wrap.integrate``).
 
-Every compiled function is listed in ``KERNELS``, so that :func:`uncached` can tell, before
-any of them runs, which ones numba would have to compile (no cache file, or one written for
-other sources, another numba or another machine).
+Every compiled function but those numba writes into their callers (``jit_inline``) is
+listed in ``KERNELS``, so that :func:`uncached` can tell, before any of them runs, which
+ones numba would have to compile (no cache file, or one written for other sources, another
+numba or another machine).
 
 numba checks a cached function against its own source file only, while a compiled function
 also bakes in the compiled functions and the constants it takes from other modules. Every
@@ -46,16 +47,32 @@ try:  # numba is optional: the reference path needs only numpy and scipy
 
     JIT = True
 
-    def jit(fn):
-        """Compile fn in nopython mode, cached on disk, without fast-math."""
-        dispatcher = numba.njit(cache=True, fastmath=False)(fn)
+    def _stamped(dispatcher):
+        """Stamp the dispatcher's cache entries with SOURCES_STAMP; return it."""
         try:  # numba's private cache API: the stamp its index is checked against
             entry = dispatcher._cache._cache_file
             entry._source_stamp = (entry._source_stamp, SOURCES_STAMP)
         except AttributeError:  # another numba: only its own file's stamp is checked
             pass
+        return dispatcher
+
+    def jit(fn):
+        """Compile fn in nopython mode, cached on disk, without fast-math."""
+        dispatcher = _stamped(numba.njit(cache=True, fastmath=False)(fn))
         KERNELS.append(dispatcher)
         return dispatcher
+
+    def jit_inline(fn):
+        """
+        ``jit``, and written into every compiled caller by numba itself (inline='always').
+
+        For the small functions of an inner loop that LLVM leaves as calls (it inlines by
+        size, and numba's error paths make a function look large), where the call costs
+        as much as the arithmetic (``lean._stage``, ``docs/performance.md``). Not in
+        ``KERNELS``: it is compiled into its callers, whose cache entries cover its source,
+        and on its own only when Python calls it.
+        """
+        return _stamped(numba.njit(cache=True, fastmath=False, inline='always')(fn))
 
 except ImportError:
     JIT = False
@@ -63,6 +80,8 @@ except ImportError:
     def jit(fn):
         """Return fn unchanged (numba is not there)."""
         return fn
+
+    jit_inline = jit
 
 
 def name(kernel) -> str:

@@ -10,10 +10,12 @@ Dormand-Prince tableau over n equal steps, written out stage by stage:
   (``thickness.strain_constants``), the profile point from it (``thickness.point_at_strain``);
 - cos and sin at a stage's node sigma + c_j h follow by rotation from those at the step's
   start, with the rotations by c_j h computed once per integration;
-- the stage values stay in registers: nothing is allocated.
+- a stage takes of the surface only what the rates use, rho, drho/dsigma and dphi/dsigma
+  (``shapes.curvature_cs``: the ellipse from cos and sin, an outline from its series), and
+  numba writes the stages into the step (``jit.jit_inline``): the stage values stay in
+  registers, nothing is allocated or called but the outline's series.
 
-The surface enters through one function, ``surface_frame`` (``shapes.frame_cs``: the
-ellipse from cos and sin, an outline from its series). Why: ``docs/performance.md``.
+The end frames are ``surface_frame`` (``shapes.frame_cs``). Why: ``docs/performance.md``.
 """
 
 from __future__ import annotations
@@ -22,12 +24,11 @@ import math
 
 from scipy.integrate._ivp import dop853_coefficients as _T
 
-from .jit import jit
+from .jit import jit, jit_inline
 from .kernel import (
     FixedStep, rate_terms, WRAP_BAD_DENOMINATOR, WRAP_LEFT_MUSCLE, WRAP_NOT_FINITE, WRAP_OK,
 )  # fmt: skip
-from .shapes import frame_cs
-from .surface import Frame
+from .shapes import curvature_cs, frame_cs
 from .thickness import point_at_strain, ProfileArgs, ProfilePoint, strain_constants
 
 #: Stages of the tableau.
@@ -61,27 +62,28 @@ def surface_frame(surf, sigma, c, s):
     """
     Return the ``Frame`` fields of the surface ``surf`` at sigma, c = cos(sigma), s = sin(sigma).
 
-    The lean kernel's one evaluation of the surface (end frames and stages alike).
+    The end frames of the fast and the lean path (the stages take ``shapes.curvature_cs``).
     """
     return frame_cs(surf, sigma, c, s)
 
 
-@jit
+@jit_inline
 def _stage(surf, pc, sigma, c0, s0, rot, s, z):
     """
     (ds/dsigma, dz/dsigma, dkappa_v/dsigma, denominator) of Eq. (6.47) at one stage.
 
     (c0, s0): cos and sin at the step's start, ``rot``: (cos, sin) of the stage's offset
-    from it; ``kernel.rates_from`` with the quotients written as products.
+    from it; ``kernel.rates_from`` with the quotients written as products. Inlined into
+    ``lean_wrap`` (``jit.jit_inline``).
     """
     cr, sr = rot
-    fr = Frame(*surface_frame(surf, sigma, c0 * cr - s0 * sr, s0 * cr + c0 * sr))
+    rho, drho, dphi = curvature_cs(surf, sigma, c0 * cr - s0 * sr, s0 * cr + c0 * sr)
     p = point_at_strain(pc, s)
-    num, den, num_s, den_s, num_e, den_e = rate_terms(fr.rho, p)
+    num, den, num_s, den_s, num_e, den_e = rate_terms(rho, p)
     iden = 1.0 / den
     F = num * iden
-    dz = fr.dphi * ((num_s - F * den_s) * z + (num_e - F * den_e)) * iden
-    return fr.dphi * F, dz, ProfilePoint(*p).b * fr.drho / (fr.rho * num), den
+    dz = dphi * ((num_s - F * den_s) * z + (num_e - F * den_e)) * iden
+    return dphi * F, dz, ProfilePoint(*p).b * drho / (rho * num), den
 
 
 @jit

@@ -9,10 +9,10 @@ looks at the kind. Both kinds share one bundle type, so every kernel compiles on
 
 from __future__ import annotations
 
-from .jit import jit
+from .jit import jit, jit_inline
 from .outline import Outline, outline_closest, outline_contains, outline_frame
-from .surface import (Ellipse, ellipse_closest, ellipse_contains, ellipse_frame,
-                      ellipse_frame_cs, OUTLINE)
+from .surface import (Ellipse, ellipse_closest, ellipse_contains, ellipse_curvature,
+                      ellipse_frame, ellipse_frame_cs, Frame, OUTLINE)
 
 #: The surfaces the compiled path takes.
 COMPILED = (Ellipse, Outline)
@@ -37,6 +37,20 @@ def frame_cs(surf, sigma, c, s):
     if surf[0] == OUTLINE:
         return outline_frame(surf[2], sigma)
     return ellipse_frame_cs(surf[1], c, s)
+
+
+@jit_inline
+def curvature_cs(surf, sigma, c, s):
+    """
+    Return (rho, drho/dsigma, dphi/dsigma) of ``frame_cs``, the fields the wrap's rates use.
+
+    On the ellipse without the rest of the frame (``surface.ellipse_curvature``).
+    """
+    if surf[0] == OUTLINE:
+        fr = Frame(*outline_frame(surf[2], sigma))
+        return fr.rho, fr.drho, fr.dphi
+    _, rho, drho, dphi = ellipse_curvature(surf[1], c, s)
+    return rho, drho, dphi
 
 
 @jit

@@ -61,12 +61,26 @@ def ellipse_frame(surf, sigma):
 
 
 @jit
-def ellipse_frame_cs(surf, c, s):
-    """``ellipse_frame`` from c = cos(sigma) and s = sin(sigma) (Eq. 3.10, 3.24, 3.25, 3.59)."""
+def ellipse_curvature(surf, c, s):
+    """
+    Return (speed, rho, drho/dsigma, dphi/dsigma) of ``Frame`` on the ellipse surf.
+
+    From c = cos(sigma), s = sin(sigma): speed lam = sqrt(a1^2 s^2 + a2^2 c^2),
+    rho = lam^3 / (a1 a2) (Eq. 3.24), dphi/dsigma = a1 a2 / lam^2 (Eq. 3.25),
+    drho/dsigma = 3 (a1^2 - a2^2) s c lam / (a1 a2) (Eq. 3.59).
+    """
     a1, a2 = surf
     lam2 = a1 * a1 * s * s + a2 * a2 * c * c
     lam = math.sqrt(lam2)
     ab = a1 * a2
+    return lam, lam2 * lam / ab, 3.0 * (a1 * a1 - a2 * a2) * s * c * lam / ab, ab / lam2
+
+
+@jit
+def ellipse_frame_cs(surf, c, s):
+    """``ellipse_frame`` from c = cos(sigma) and s = sin(sigma) (Eq. 3.10, 3.24, 3.25, 3.59)."""
+    a1, a2 = surf
+    lam, rho, drho, dphi = ellipse_curvature(surf, c, s)
     return (
         a1 * c,
         a2 * s,
@@ -75,9 +89,9 @@ def ellipse_frame_cs(surf, c, s):
         a2 * c / lam,
         a1 * s / lam,
         lam,
-        lam2 * lam / ab,
-        3.0 * (a1 * a1 - a2 * a2) * s * c * lam / ab,
-        ab / lam2,
+        rho,
+        drho,
+        dphi,
     )
 
 
