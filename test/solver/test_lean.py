@@ -5,7 +5,11 @@ Checked against the generic tableau loop of the fast path, the scipy reference p
 pure channel, over sweeps of both presets across lift-off and touchdown.
 """
 
+import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -124,6 +128,40 @@ def test_every_path_meets_the_reference_and_lean_meets_the_channel(path, name):
     if wrapped.any():  # the one-evaluation step answered most wrapped samples
         one_step = lean_run.poses[wrapped, PoseRow.ITERATIONS] == 1
         assert one_step.mean() > 0.9, one_step.mean()
+
+
+@pytest.mark.skipif(not jit.JIT, reason='the compiled paths need numba')
+def test_a_lean_sample_allocates_nothing():
+    # numba's allocation counter, on in a process of its own: the lean samples of an
+    # abduction allocate nothing (the loop copies its state once per call; a turning point
+    # takes the full Newton), the fast ones do
+    code = (
+        'import json, math, numpy as np\n'
+        'from numba.core.runtime import rtsys\n'
+        'from thickwrap_ros.model.presets import load_muscles\n'
+        'from thickwrap_ros.solver.fast_channel import FastChannel\n'
+        f'cfg = next(m for m in load_muscles({THESIS!r}) if m.name == "deltoid")\n'
+        't = np.arange(2000) / 1000.0\n'
+        'th = 0.7 * np.sin(math.pi * t / 2.0) ** 2\n'
+        'vel, u, out = np.gradient(th, t), np.full(len(t), 0.5), {}\n'
+        'for i in ("lean", "fast"):\n'
+        '    ch = FastChannel(cfg.channel(i))\n'
+        '    ch.step(t[0], th[0], vel[0], u[0])\n'
+        '    ch.run(t[1:3], th[1:3], vel[1:3], u[1:3])\n'
+        '    before = rtsys.get_allocation_stats().alloc\n'
+        '    ch.run(t[3:], th[3:], vel[3:], u[3:])\n'
+        '    out[i] = [(rtsys.get_allocation_stats().alloc - before) / (len(t) - 3),\n'
+        '              ch.compiled]\n'
+        'print(json.dumps(out))\n'
+    )
+    env = dict(os.environ, NUMBA_NRT_STATS='1')
+    r = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    got = json.loads(r.stdout)
+    assert got['lean'][1] == got['fast'][1] == 1999  # every sample compiled
+    assert got['lean'][0] <= 0.05, got
+    assert got['fast'][0] >= 10.0, got
 
 
 def test_lean_settings_name_the_lean_stages():

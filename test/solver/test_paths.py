@@ -67,6 +67,22 @@ def test_solve_small_matches_numpy():
         kernel.solve_small(np.zeros((4, 4)), np.ones((4, 1)))
 
 
+def test_solve4_is_solve_small_on_tuples():
+    # the same elimination in the same order: the same numbers, pivots in every position
+    rng = np.random.default_rng(4)
+    for k in range(40):
+        A = rng.normal(size=(4, 4))
+        A[:, k % 4] *= 1e-3 if k % 2 else 1e3
+        A[k % 4, 2] = A[(k + 1) % 4, 2]  # equal pivot candidates: the first one wins
+        b = rng.normal(size=(4, 2))
+        x, y = kernel.solve4(tuple(map(tuple, A)), tuple(b[:, 0]), tuple(b[:, 1]))
+        assert np.array_equal(np.array([x, y]).T, kernel.solve_small(A, b))
+    singular = np.ones((4, 4))
+    for A in (np.zeros((4, 4)), singular, np.diag([1.0, 1.0, 1.0, math.nan])):
+        with pytest.raises(ZeroDivisionError):
+            kernel.solve4(tuple(map(tuple, A)), (1.0,) * 4, (1.0,) * 4)
+
+
 def test_path_without_numba_works():
     env = dict(os.environ, THICKWRAP_NO_JIT='1')
     code = (

@@ -5,16 +5,16 @@ This module is the only caller of the compiled orchestration; everything else re
 fast path through it:
 
 - ``constraints.evaluate`` (method 'fast' or 'lean') calls ``constraints``, which runs
-  ``wrap_constraints``: the inner integration (``kernel.erk_wrap``, or ``lean.lean_wrap``
-  when the settings say ``lean``; Eq. 6.47-6.50), the end
-  frames and profile points, the pull transmission
-  ds_OB/ds_OA = exp(kappa_v) rho_A/rho_B (ds/dphi)_B/(ds/dphi)_A (Eq. 6.44) and the
+  ``wrap_constraints``: ``end_wrap`` (the inner integration, ``kernel.erk_wrap``, or
+  ``lean.lean_wrap`` when the settings say ``lean``; Eq. 6.47-6.50; the end frames and
+  profile points, the pull transmission
+  ds_OB/ds_OA = exp(kappa_v) rho_A/rho_B (ds/dphi)_B/(ds/dphi)_A, Eq. 6.44) and the
   constraints (``kernel.constraint_system``, Eq. 6.33-6.36). The same steps run in Python in
   ``wrap.integrate`` and ``constraints.evaluate`` on the reference path;
 - ``pose.Model.newton`` (humerus drive) calls ``newton``, which runs ``pose.Model``'s damped
   Newton iteration (``newton_python``) compiled, ``newton_of``;
 - ``warm.warm_of`` (the tracker's warm update, which the compiled trajectory loop calls too)
-  calls ``newton_of`` and ``humerus_constraints`` from compiled code.
+  calls ``newton_of`` and ``humerus_wrap`` from compiled code.
 
 Compiled functions take their inputs as a few bundles, each a plain tuple in the order of the
 NamedTuple that names it (the surface's ``kernel_args``, ``shapes.py``, ``Profile.kernel_args``,
@@ -90,17 +90,16 @@ class Newton(NamedTuple):
 
 # ------------------------------------------------------------------ compiled orchestration
 @jit
-def wrap_constraints(surf, prof, fixed, s_oa, sigma_a, sigma_b, drive_state):
+def end_wrap(surf, prof, fixed, s_oa, sigma_a, sigma_b, eps):
     """
-    Evaluate ``constraints.evaluate`` in one compiled call; return ``Evaluated``.
+    Return (status, ``wrap.Wrap`` tuple) of the inner integration at strain eps (Eq. 6.47-6.50).
 
-    ``surf``, ``prof``, ``fixed``, ``drive_state``: bundles as in the module docstring; the
-    strain is the drive state's. The status is WRAP_BAD_DENOMINATOR when 1 + b dalpha/ds at
-    either end is not above ``fixed``'s smallest denominator, or that of the integration. The
-    end frames come from ``lean.surface_frame``, the one evaluation of the surface.
+    The status is WRAP_BAD_DENOMINATOR when 1 + b dalpha/ds at either end is not above
+    ``fixed``'s smallest denominator, or that of the integration. The end frames come from
+    ``lean.surface_frame``, the one evaluation of the surface; the pull transmission is
+    Eq. (6.44).
     """
     st = FixedStep(*fixed)
-    eps = DriveState(*drive_state).eps
     fa = surface_frame(surf, sigma_a, math.cos(sigma_a), math.sin(sigma_a))
     pa = profile_point(prof, s_oa, eps)
     ra = Rates(*rates_from(fa, pa))
@@ -120,23 +119,52 @@ def wrap_constraints(surf, prof, fixed, s_oa, sigma_a, sigma_b, drive_state):
     if status == WRAP_OK and rb.den <= st.min_den:
         status = WRAP_BAD_DENOMINATOR
     pull = math.exp(k_v) * Frame(*fa).rho / Frame(*fb).rho * rb.dsdphi / ra.dsdphi  # Eq. 6.44
-    w = (s_ob, k_eps, k_v, pull, ra.f, rb.f, fa, pa, fb, pb)  # wrap.Wrap's order
+    return status, (s_ob, k_eps, k_v, pull, ra.f, rb.f, fa, pa, fb, pb)  # wrap.Wrap's order
+
+
+@jit
+def wrap_constraints(surf, prof, fixed, s_oa, sigma_a, sigma_b, drive_state):
+    """
+    Evaluate ``constraints.evaluate`` in one compiled call; return ``Evaluated``.
+
+    ``surf``, ``prof``, ``fixed``, ``drive_state``: bundles as in the module docstring; the
+    strain is the drive state's; the status that of ``end_wrap``.
+    """
+    status, w = end_wrap(surf, prof, fixed, s_oa, sigma_a, sigma_b, DriveState(*drive_state).eps)
     g, G_z, G_p = constraint_system(w, s_oa, ProfileArgs(*prof).l0, drive_state)
     return Evaluated(status, g, G_z, G_p, w, drive_state)
 
 
 @jit
+def humerus_state(drive, theta, eps):
+    """Return the humerus drive's ``DriveState`` tuple at theta (``HumerusDrive.evaluate``)."""
+    i, di = humerus_ends(drive, theta)
+    return (HumerusArgs(*drive).o, ZERO, ZERO, i, di, ZERO, eps, 0.0, 1.0)  # O fixed, q = eps
+
+
+@jit
 def humerus_constraints(surf, prof, fixed, drive, theta, z, max_wrap):
     """``wrap_constraints`` at unknowns z = (s_OA, sigma_A, sigma_B, eps) of the humerus drive."""
-    i, di = humerus_ends(drive, theta)
-    # HumerusDrive.evaluate: O fixed, q = eps
-    state = (HumerusArgs(*drive).o, ZERO, ZERO, i, di, ZERO, z[3], 0.0, 1.0)
+    state = humerus_state(drive, theta, z[3])
     arc_ok = abs(z[2] - z[1]) < max_wrap
     sigma_b = z[2] if arc_ok else z[1]
     ev = wrap_constraints(surf, prof, fixed, z[0], z[1], sigma_b, state)
     if not arc_ok:
         return Evaluated(WRAP_ARC, ev.g, ev.G_z, ev.G_p, ev.wrap, ev.drive_state)
     return ev
+
+
+@jit
+def humerus_wrap(surf, prof, fixed, drive, theta, z, max_wrap):
+    """
+    (status, wrap, drive state) of ``humerus_constraints``, without the constraints.
+
+    For ``kernel.constraint_terms`` (``warm``): nothing is allocated.
+    """
+    state = humerus_state(drive, theta, z[3])
+    arc_ok = abs(z[2] - z[1]) < max_wrap
+    status, w = end_wrap(surf, prof, fixed, z[0], z[1], z[2] if arc_ok else z[1], z[3])
+    return (status if arc_ok else WRAP_ARC), w, state
 
 
 @jit

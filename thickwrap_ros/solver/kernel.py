@@ -8,8 +8,10 @@ holds the rest of the one copy of the algebra both paths run:
 
 - the right-hand side of the inner integration (Eq. 6.47-6.49), ``rates_from``;
 - its fixed-step integration ``erk_wrap``, the fast twin of scipy's ``solve_ivp``;
-- the boundary constraints and their derivatives (Eq. 6.33-6.36), ``constraint_system``;
-- the small dense solve of the Newton steps, ``solve_small``.
+- the boundary constraints and their derivatives (Eq. 6.33-6.36), ``constraint_terms`` (plain
+  tuples) and ``constraint_system`` (arrays);
+- the small dense solves of the Newton steps, ``solve_small`` (arrays) and ``solve4`` (the
+  4 x 4 system with two right-hand sides as plain tuples).
 
 They take and return plain floats and plain tuples, so that numba compiles them (``jit.JIT``
 tells whether it did) and a call from compiled code costs nothing; inside, a tuple is named
@@ -201,6 +203,79 @@ def solve_small(A, B):
 
 
 @jit
+def _pivoted(k, a, b, c, d):
+    """
+    Rows (a, b, c, d) with a swapped for the one of largest |r_k|, the first of equals.
+
+    ``solve_small``'s pivot at column k: a is the row k, b, c, d the rows below it (a row
+    given twice at the end counts once, as the later copy is never the first of equals).
+    """
+    p, big = 0, abs(a[k])
+    if abs(b[k]) > big:
+        p, big = 1, abs(b[k])
+    if abs(c[k]) > big:
+        p, big = 2, abs(c[k])
+    if abs(d[k]) > big:
+        p = 3
+    if p == 1:
+        return b, a, c, d
+    if p == 2:
+        return c, b, a, d
+    if p == 3:
+        return d, b, c, a
+    return a, b, c, d
+
+
+@jit
+def _eliminated(k, pivot, r):
+    """
+    Row r of the augmented system (a 6-tuple) less f times the pivot row, f = r_k / p_k.
+
+    Raises ZeroDivisionError for a zero or non-finite pivot p_k (``solve_small``).
+    """
+    if not (pivot[k] != 0.0 and math.isfinite(pivot[k])):
+        raise ZeroDivisionError('singular matrix')
+    f = r[k] / pivot[k]
+    return (r[0] - f * pivot[0], r[1] - f * pivot[1], r[2] - f * pivot[2],
+            r[3] - f * pivot[3], r[4] - f * pivot[4], r[5] - f * pivot[5])
+
+
+@jit
+def _back(r0, r1, r2, r3, j):
+    """Back substitution of column j of the eliminated rows (``solve_small``'s order)."""
+    x3 = r3[j] / r3[3]
+    x2 = (r2[j] - r2[3] * x3) / r2[2]
+    x1 = (r1[j] - r1[2] * x2 - r1[3] * x3) / r1[1]
+    return (r0[j] - r0[1] * x1 - r0[2] * x2 - r0[3] * x3) / r0[0], x1, x2, x3
+
+
+@jit
+def solve4(A, b, c):
+    """
+    Solve A x = b and A y = c for a 4 x 4 A given by rows; return (x, y) (plain tuples).
+
+    ``solve_small``'s Gaussian elimination with partial pivoting, its operations in its
+    order, on the rows of [A | b c] as tuples, which numba keeps in registers: nothing is
+    allocated. Raises ZeroDivisionError when A is singular.
+    """
+    r0, r1, r2, r3 = (
+        (A[0][0], A[0][1], A[0][2], A[0][3], b[0], c[0]),
+        (A[1][0], A[1][1], A[1][2], A[1][3], b[1], c[1]),
+        (A[2][0], A[2][1], A[2][2], A[2][3], b[2], c[2]),
+        (A[3][0], A[3][1], A[3][2], A[3][3], b[3], c[3]),
+    )
+    r0, r1, r2, r3 = _pivoted(0, r0, r1, r2, r3)
+    r1, r2, r3 = _eliminated(0, r0, r1), _eliminated(0, r0, r2), _eliminated(0, r0, r3)
+    r1, r2, r3, _ = _pivoted(1, r1, r2, r3, r3)
+    r2, r3 = _eliminated(1, r1, r2), _eliminated(1, r1, r3)
+    r2, r3, _, _ = _pivoted(2, r2, r3, r3, r3)
+    r3 = _eliminated(2, r2, r3)
+    if not (r3[3] != 0.0 and math.isfinite(r3[3])):
+        raise ZeroDivisionError('singular matrix')
+    return _back(r0, r1, r2, r3, 4), _back(r0, r1, r2, r3, 5)
+
+
+@jit
 def _section(fr, ca, sa, dx, dy):
     """e_C, e_C_perp at frame fr for half-angle (cos, sin), and the projections of (dx, dy)."""
     ecx = ca * fr.tx + sa * fr.nx
@@ -211,9 +286,9 @@ def _section(fr, ca, sa, dx, dy):
 
 
 @jit
-def constraint_system(wrap, s_oa, l0, drive_state):
+def constraint_terms(wrap, s_oa, l0, drive_state):
     """
-    g, G_z and G_p of Eq. (6.33)-(6.36); see ``constraints.py`` for the derivation.
+    g, G_z and G_p of Eq. (6.33)-(6.36) as plain tuples (G_z by rows); see ``constraints.py``.
 
     ``wrap``: the inner integration as a plain tuple in the order of ``wrap.Wrap`` (frames and
     profile points as plain tuples); ``drive_state``: a ``DriveState`` as a plain tuple.
@@ -232,25 +307,20 @@ def constraint_system(wrap, s_oa, l0, drive_state):
     di_dq_x, di_dq_y = ds.di_dq
     e_p, e_q = ds.deps_dp, ds.deps_dq
     sob_soa, sob_siga, sob_sigb, sob_e = pull, -f_a * pull, f_b, kappa_eps
-    g = np.empty(4)
-    G_z = np.zeros((4, 4))
-    G_p = np.empty(4)
 
     # ---- end A, d_A = x_Q(sigma_A) - r_O
     ca, sa = pa.cos_a, pa.sin_a
     ecx, ecy, epx, epy, d_c, d_p = _section(fa, ca, sa, fa.x - ds.o[0], fa.y - ds.o[1])
-    g[0] = s_oa - d_c
-    g[1] = pa.b + d_p
+    g0 = s_oa - d_c
+    g1 = pa.b + d_p
     g1a_e = -pa.a_e * d_p
     g2a_e = pa.b_e - pa.a_e * d_c
-    G_z[0, 0] = 1.0 - pa.a_s * d_p
-    G_z[0, 1] = -fa.speed * ca + fa.dphi * d_p
-    G_z[0, 3] = g1a_e * e_q + ecx * do_dq_x + ecy * do_dq_y
-    G_z[1, 0] = pa.tan_a - pa.a_s * d_c
-    G_z[1, 1] = -fa.speed * sa + fa.dphi * d_c
-    G_z[1, 3] = g2a_e * e_q - epx * do_dq_x - epy * do_dq_y
-    G_p[0] = g1a_e * e_p + ecx * do_dp_x + ecy * do_dp_y
-    G_p[1] = g2a_e * e_p - epx * do_dp_x - epy * do_dp_y
+    row0 = (1.0 - pa.a_s * d_p, -fa.speed * ca + fa.dphi * d_p, 0.0,
+            g1a_e * e_q + ecx * do_dq_x + ecy * do_dq_y)
+    row1 = (pa.tan_a - pa.a_s * d_c, -fa.speed * sa + fa.dphi * d_c, 0.0,
+            g2a_e * e_q - epx * do_dq_x - epy * do_dq_y)
+    p0 = g1a_e * e_p + ecx * do_dp_x + ecy * do_dp_y
+    p1 = g2a_e * e_p - epx * do_dp_x - epy * do_dp_y
 
     # ---- end B, d_B = r_I - x_Q(sigma_B)
     cb, sb = pb.cos_a, pb.sin_a
@@ -259,16 +329,20 @@ def constraint_system(wrap, s_oa, l0, drive_state):
     g2b_sob = -pb.tan_a - pb.a_s * d_c
     g1b_e = pb.a_e * d_p - l0 + g1b_sob * sob_e
     g2b_e = -pb.a_e * d_c - pb.b_e + g2b_sob * sob_e
-    G_z[2, 0] = g1b_sob * sob_soa
-    G_z[2, 1] = g1b_sob * sob_siga
-    G_z[2, 2] = -fb.speed * cb - fb.dphi * d_p + g1b_sob * sob_sigb
-    G_z[2, 3] = g1b_e * e_q + ecx * di_dq_x + ecy * di_dq_y
-    G_z[3, 0] = g2b_sob * sob_soa
-    G_z[3, 1] = g2b_sob * sob_siga
-    G_z[3, 2] = fb.speed * sb + fb.dphi * d_c + g2b_sob * sob_sigb
-    G_z[3, 3] = g2b_e * e_q + epx * di_dq_x + epy * di_dq_y
-    G_p[2] = g1b_e * e_p + ecx * di_dp_x + ecy * di_dp_y
-    G_p[3] = g2b_e * e_p + epx * di_dp_x + epy * di_dp_y
-    g[2] = d_c + s_ob - l0 * (1.0 + eps)
-    g[3] = d_p - pb.b
-    return g, G_z, G_p
+    row2 = (g1b_sob * sob_soa, g1b_sob * sob_siga,
+            -fb.speed * cb - fb.dphi * d_p + g1b_sob * sob_sigb,
+            g1b_e * e_q + ecx * di_dq_x + ecy * di_dq_y)
+    row3 = (g2b_sob * sob_soa, g2b_sob * sob_siga,
+            fb.speed * sb + fb.dphi * d_c + g2b_sob * sob_sigb,
+            g2b_e * e_q + epx * di_dq_x + epy * di_dq_y)
+    p2 = g1b_e * e_p + ecx * di_dp_x + ecy * di_dp_y
+    p3 = g2b_e * e_p + epx * di_dp_x + epy * di_dp_y
+    g = (g0, g1, d_c + s_ob - l0 * (1.0 + eps), d_p - pb.b)
+    return g, (row0, row1, row2, row3), (p0, p1, p2, p3)
+
+
+@jit
+def constraint_system(wrap, s_oa, l0, drive_state):
+    """``constraint_terms`` as arrays: g (4,), G_z (4, 4), G_p (4,)."""
+    g, G_z, G_p = constraint_terms(wrap, s_oa, l0, drive_state)
+    return np.array(g), np.array(G_z), np.array(G_p)

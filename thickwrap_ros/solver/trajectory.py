@@ -32,8 +32,6 @@ import enum
 import math
 from typing import NamedTuple
 
-import numpy as np
-
 from . import kernel, shapes, stream
 from .contact import GAP_TOL, straight_of
 from .drives import humerus_ends, HumerusArgs
@@ -141,7 +139,6 @@ def answer(t, theta, theta_dot, u, a_in, usable, k0, state, out, poses, solver, 
     i_prev = (state[State.I], state[State.I + 1])
     clearance = state[State.CLEARANCE]
     lean = FixedStep(*sv.fixed).lean
-    z_free, dz_free = np.zeros(4), np.zeros(4)
     k = k0
     while k < t.shape[0]:
         tk, th = t[k], theta[k]
@@ -176,9 +173,8 @@ def answer(t, theta, theta_dot, u, a_in, usable, k0, state, out, poses, solver, 
                     sv.surf, sv.prof, sv.drive, th, None)
             if not (ok and gap >= -GAP_TOL * l0):
                 break  # strain out of range, or touchdown: the channel
-            z_free[0], z_free[1], z_free[2], z_free[3] = s_ob, sigma, sigma, eps
-            dz_free[3] = dlength / l0
-            z, dz, its, in_contact = z_free, dz_free, 0, False
+            z, dz = (s_ob, sigma, sigma, eps), (0.0, 0.0, 0.0, dlength / l0)
+            its, in_contact = 0, False
             r_b = (o[0] + s_ob * e_cb[0], o[1] + s_ob * e_cb[1])
             wrap_angle, residual, new_clearance = 0.0, 0.0, gap
         else:

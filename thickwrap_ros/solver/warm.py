@@ -11,7 +11,8 @@ The warm update of a wrapped pose: predictor, correction and velocity level in o
   constraint evaluation there and one Newton step dz = -G_z^-1 g follow; the velocity level
   dz/dtheta = -G_z^-1 G_p (Eq. 6.45, 6.51) is taken at the predicted point. The step is
   accepted when ||dz||inf <= ONE_STEP_TOL (s_OA in units of l0, angles in rad); the end
-  frames, s_OB and the wrap then follow at the corrected point (``corrected``);
+  frames, s_OB and the wrap then follow at the corrected point (``corrected``). That step
+  (``_one_step``) runs on plain tuples and allocates nothing;
 - otherwise, or when that step is not accepted, the full damped Newton iteration
   ``fast.newton_of`` runs from the predictor (the Hermite one, or the linear
   z_prev + dz/dtheta (theta - theta_prev) of the fast path), and the velocity level is
@@ -26,9 +27,9 @@ from typing import NamedTuple
 import numpy as np
 
 from .drives import DriveState
-from .fast import humerus_constraints, newton_of, NewtonSettings
+from .fast import humerus_wrap, newton_of, NewtonSettings
 from .jit import jit
-from .kernel import FixedStep, solve_small, WRAP_OK
+from .kernel import constraint_terms, FixedStep, solve4, solve_small, WRAP_OK
 from .lean import surface_frame
 from .thickness import profile_point, ProfileArgs
 
@@ -42,15 +43,15 @@ WARM_SINGULAR = 20
 
 
 class Warm(NamedTuple):
-    """A warm update (``warm``): ``fast.Newton``'s fields and the velocity level."""
+    """A warm update (``warm_of``): ``fast.Newton``'s fields and the velocity level, as tuples."""
 
     status: int  # WRAP_OK, a fast.NEWTON_* code or WARM_SINGULAR
     iterations: int  # Newton steps (1 for the one-evaluation step)
-    z: np.ndarray  # (4,) unknowns (s_OA, sigma_A, sigma_B, eps)
-    dz: np.ndarray  # (4,) dz/dtheta
-    g: np.ndarray  # residual of the last evaluation (before the step for the one step)
-    G_z: np.ndarray
-    G_p: np.ndarray
+    z: tuple  # 4 unknowns (s_OA, sigma_A, sigma_B, eps)
+    dz: tuple  # 4: dz/dtheta
+    g: tuple  # residual of the last evaluation (before the step for the one step)
+    G_z: tuple  # its 4 rows
+    G_p: tuple
     wrap: tuple  # wrap.Wrap at z
     drive_state: tuple  # DriveState at z
 
@@ -69,7 +70,7 @@ def regular(theta, th1, th0):
 @jit
 def hermite(theta, th1, z1, dz1, th0, z0, dz0):
     """
-    Return the cubic Hermite polynomial through (th0, z0, dz0), (th1, z1, dz1) at theta.
+    Return the cubic Hermite polynomial through (th0, z0, dz0), (th1, z1, dz1) at theta (a tuple).
 
     With H = th1 - th0 and t = (theta - th0) / H:
     z = h00 z0 + h10 H dz0 + h01 z1 + h11 H dz1, h00 = 2t^3 - 3t^2 + 1, h10 = t^3 - 2t^2 + t,
@@ -83,10 +84,10 @@ def hermite(theta, th1, z1, dz1, th0, z0, dz0):
     h10 = (t3 - 2.0 * t2 + t) * H
     h01 = -2.0 * t3 + 3.0 * t2
     h11 = (t3 - t2) * H
-    z = np.empty(4)
-    for q in range(4):
-        z[q] = h00 * z0[q] + h10 * dz0[q] + h01 * z1[q] + h11 * dz1[q]
-    return z
+    return (h00 * z0[0] + h10 * dz0[0] + h01 * z1[0] + h11 * dz1[0],
+            h00 * z0[1] + h10 * dz0[1] + h01 * z1[1] + h11 * dz1[1],
+            h00 * z0[2] + h10 * dz0[2] + h01 * z1[2] + h11 * dz1[2],
+            h00 * z0[3] + h10 * dz0[3] + h01 * z1[3] + h11 * dz1[3])
 
 
 @jit
@@ -107,18 +108,52 @@ def corrected(surf, prof, w, z, dz):
 
 
 @jit
+def _four(a):
+    """Return the 4-vector a as a plain tuple."""
+    return a[0], a[1], a[2], a[3]
+
+
+@jit
 def _velocity(status, its, z, ev):
     """``Warm`` of a Newton solve ``ev`` (``fast.Newton``): the velocity level solved at z."""
     rhs = np.empty((4, 1))
     for q in range(4):
         rhs[q, 0] = -ev.G_p[q]
-    dz = np.zeros(4)
+    dz = (0.0, 0.0, 0.0, 0.0)
     if status == WRAP_OK:
         try:
-            dz = solve_small(ev.G_z, rhs)[:, 0].copy()
+            dz = _four(solve_small(ev.G_z, rhs)[:, 0])
         except Exception:  # noqa: BLE001 - numba catches Exception only (ZeroDivisionError)
             status = WARM_SINGULAR
-    return Warm(status, its, z, dz, ev.g, ev.G_z, ev.G_p, ev.wrap, ev.drive_state)
+    G_z = (_four(ev.G_z[0]), _four(ev.G_z[1]), _four(ev.G_z[2]), _four(ev.G_z[3]))
+    return Warm(status, its, _four(z), dz, _four(ev.g), G_z, _four(ev.G_p), ev.wrap,
+                ev.drive_state)
+
+
+@jit
+def _one_step(surf, prof, fixed, drive, theta, guess, max_wrap):
+    """
+    Take the one-evaluation step from the predictor ``guess`` (module docstring): ``Warm`` or None.
+
+    None when the evaluation fails, G_z is singular or the step is not accepted. Plain
+    tuples throughout (``fast.humerus_wrap``, ``kernel.constraint_terms``, ``kernel.solve4``):
+    nothing is allocated.
+    """
+    status, w, ds = humerus_wrap(surf, prof, fixed, drive, theta, guess, max_wrap)
+    if status != WRAP_OK:
+        return None
+    l0 = ProfileArgs(*prof).l0
+    g, G_z, G_p = constraint_terms(w, guess[0], l0, ds)
+    try:
+        x, y = solve4(G_z, (-g[0], -g[1], -g[2], -g[3]), (-G_p[0], -G_p[1], -G_p[2], -G_p[3]))
+    except Exception:  # noqa: BLE001 - numba catches Exception only (ZeroDivisionError)
+        return None
+    if not max(abs(x[0]) / l0, abs(x[1]), abs(x[2]), abs(x[3])) <= ONE_STEP_TOL:  # NaN too
+        return None
+    z = (guess[0] + x[0], guess[1] + x[1], guess[2] + x[2], guess[3] + x[3])
+    d = DriveState(*ds)
+    state = (d.o, d.do_dp, d.do_dq, d.i, d.di_dp, d.di_dq, z[3], d.deps_dp, d.deps_dq)
+    return Warm(WRAP_OK, 1, z, y, g, G_z, G_p, corrected(surf, prof, w, z, x), state)
 
 
 @jit
@@ -126,38 +161,25 @@ def warm_of(surf, prof, fixed, drive, theta, th1, z1, dz1, have0, th0, z0, dz0, 
     """
     Return the ``Warm`` update at theta from the last pose (th1, z1, dz1) (module docstring).
 
-    ``have0``: the pose before it (th0, z0, dz0) was wrapped too.
+    ``have0``: the pose before it (th0, z0, dz0) was wrapped too. The poses' z and dz/dtheta
+    as 4-vectors (arrays or tuples).
     """
     ns = NewtonSettings(*settings)
     if FixedStep(*fixed).lean and have0 and regular(theta, th1, th0):
         guess = hermite(theta, th1, z1, dz1, th0, z0, dz0)
-        ev = humerus_constraints(surf, prof, fixed, drive, theta, guess, ns.max_wrap)
-        if ev.status == WRAP_OK:
-            rhs = np.empty((4, 2))
-            for q in range(4):
-                rhs[q, 0] = -ev.g[q]
-                rhs[q, 1] = -ev.G_p[q]
-            try:
-                x = solve_small(ev.G_z, rhs)
-                l0 = ProfileArgs(*prof).l0
-                size = max(abs(x[0, 0]) / l0, abs(x[1, 0]), abs(x[2, 0]), abs(x[3, 0]))
-                if size <= ONE_STEP_TOL:  # False for NaN
-                    z = guess + x[:, 0]
-                    w = corrected(surf, prof, ev.wrap, z, x[:, 0])
-                    ds = DriveState(*ev.drive_state)
-                    state = (ds.o, ds.do_dp, ds.do_dq, ds.i, ds.di_dp, ds.di_dq, z[3],
-                             ds.deps_dp, ds.deps_dq)
-                    return Warm(WRAP_OK, 1, z, x[:, 1].copy(), ev.g, ev.G_z, ev.G_p, w, state)
-            except Exception:  # noqa: BLE001 - numba catches Exception only (ZeroDivisionError)
-                pass
+        one = _one_step(surf, prof, fixed, drive, theta, guess, ns.max_wrap)
+        if one is not None:
+            return one
     else:
-        guess = z1 + (theta - th1) * dz1
-    res = newton_of(surf, prof, fixed, drive, theta, guess, settings)
+        d = theta - th1
+        guess = (z1[0] + d * dz1[0], z1[1] + d * dz1[1], z1[2] + d * dz1[2], z1[3] + d * dz1[3])
+    res = newton_of(surf, prof, fixed, drive, theta, np.array(guess), settings)
     return _velocity(res.status, res.iterations, res.z, res)
 
 
 @jit
 def warm(surf, prof, fixed, drive, theta, th1, z1, dz1, have0, th0, z0, dz0, settings):
-    """Run ``warm_of``; return the fields of ``Warm`` as a plain tuple (for Python)."""
+    """Run ``warm_of``; return the fields of ``Warm`` as a plain tuple, vectors as arrays."""
     r = warm_of(surf, prof, fixed, drive, theta, th1, z1, dz1, have0, th0, z0, dz0, settings)
-    return (r.status, r.iterations, r.z, r.dz, r.g, r.G_z, r.G_p, r.wrap, r.drive_state)
+    return (r.status, r.iterations, np.array(r.z), np.array(r.dz), np.array(r.g),
+            np.array(r.G_z), np.array(r.G_p), r.wrap, r.drive_state)
