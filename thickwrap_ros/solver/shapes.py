@@ -44,7 +44,8 @@ def curvature_cs(surf, sigma, c, s):
     """
     Return (rho, drho/dsigma, dphi/dsigma) of ``frame_cs``, the fields the wrap's rates use.
 
-    On the ellipse without the rest of the frame (``surface.ellipse_curvature``).
+    Eq. (3.24), (3.25), (3.59); on the ellipse without the rest of the frame
+    (``surface.ellipse_curvature``).
     """
     if surf[0] == OUTLINE:
         fr = Frame(*outline_frame(surf[2], sigma))
