@@ -8,8 +8,8 @@
   <license>Apache-2.0</license>
 
   <!-- Every key below resolves with rosdep on Jazzy (ROS packages, or rosdep/python.yaml).
-       rerun-sdk (the .rrd writer), pyarrow and mcap have no rosdep key: they are installed with pip (README,
-       "Dependencies"). test/test_packaging.py checks each import against this list. -->
+       rerun-sdk (the .rrd writer), pyarrow, mcap, zstandard and lz4 have no rosdep key: they
+       are installed with pip (README, "Dependencies"). test/test_packaging.py checks each import against this list. -->
 
   <!-- ROS 2 -->
   <exec_depend>rclpy</exec_depend>

@@ -46,7 +46,6 @@ def test_the_serialized_state_and_torque_are_rclpys_bytes_in_every_alignment():
     # bytes have its length, and read back as the message; rclpy leaves padding unset)
     import random
 
-    from builtin_interfaces.msg import Time
     from rclpy.serialization import deserialize_message, serialize_message
     from sensor_msgs.msg import JointState
 
@@ -58,7 +57,8 @@ def test_the_serialized_state_and_torque_are_rclpys_bytes_in_every_alignment():
         reading = Reading(
             rng.choice(list(Status)), text, 0.0, in_contact=rng.random() < 0.5,
             **{f.reading: rng.uniform(-1e3, 1e3) for f in numeric})
-        stamp = Time(sec=rng.randrange(0, 2**31), nanosec=rng.randrange(0, 10**9))
+        stamp = MuscleState().header.stamp
+        stamp.sec, stamp.nanosec = rng.randrange(0, 2**31), rng.randrange(0, 10**9)
         msg = conversion.to_state(reading, stamp, frame, name)
         got = conversion.StateBytes(frame, name).pack(reading, stamp)
         assert len(got) == len(serialize_message(msg)), (frame, name, text)

@@ -52,11 +52,13 @@ ROSDEP_KEYS = {
 #: named in the README's "Dependencies" section and in a requirements file. (opensim has
 #: no rosdep key either; it goes here when the code imports it.)
 PIP_ONLY = {
+    'lz4': 'lz4',
     'mcap': 'mcap',
     'mujoco': 'mujoco',
     'opensim': 'opensim',
     'pyarrow': 'pyarrow',
     'rerun': 'rerun-sdk',
+    'zstandard': 'zstandard',
 }
 #: Optional pip-only modules, each in a requirements file of its own.
 OPTIONAL_REQUIREMENTS = {'opensim': 'requirements-opensim.txt'}

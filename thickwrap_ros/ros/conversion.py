@@ -21,8 +21,6 @@ import math
 import struct
 from typing import NamedTuple
 
-from builtin_interfaces.msg import Time
-
 from geometry_msgs.msg import Point
 from sensor_msgs.msg import JointState
 from thickwrap_msgs.msg import MuscleContour, MuscleState
@@ -213,7 +211,7 @@ def points(xy) -> list:
 def to_contour(stamp, frame_id: str, name: str, contour) -> MuscleContour:
     """Build a MuscleContour from a (3, n, 2) contour (centerline, outer, inner) [m]."""
     msg = MuscleContour()
-    msg.header.stamp = Time(sec=stamp.sec, nanosec=stamp.nanosec)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp.sec, stamp.nanosec
     msg.header.frame_id = frame_id
     msg.name = name
     msg.centerline, msg.outer_boundary, msg.inner_boundary = (points(c) for c in contour)
