@@ -44,7 +44,6 @@ class Layout:
     position: tuple  # (offset, count)
     velocity: tuple
     effort: tuple
-    size: int  # bytes up to the end of the effort array
 
 
 def _u32(buf, p):
@@ -84,7 +83,7 @@ def layout(buf: bytes) -> Layout | None:
         p += 8 * m
     if p > len(buf):
         raise ValueError('truncated JointState')
-    return Layout(tuple(names), arrays[0], arrays[1], arrays[2], p)
+    return Layout(tuple(names), arrays[0], arrays[1], arrays[2])
 
 
 def decode_one(buf: bytes):

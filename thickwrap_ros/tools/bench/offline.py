@@ -145,10 +145,9 @@ def bench_read(seconds: float, rounds: int = 3) -> dict:
     tmp = tempfile.mkdtemp(prefix='thickwrap_bench_read_')
     try:
         path = os.path.join(tmp, 'abduction')
-        st_muscles = [m.name for m in load_muscles(SHOULDER)]
-        write_abduction_bag(path, seconds, muscles=st_muscles)
+        write_abduction_bag(path, seconds, muscles=[m.name for m in load_muscles(SHOULDER)])
         mcap = next(os.path.join(path, f) for f in os.listdir(path) if f.endswith('.mcap'))
-        everything = set  # noqa: E731 - every topic
+        everything = set  # wanted(topics): every topic
         ts = bag.typestore()
         times: dict = {k: [] for k in ('rosbags_read', 'records_read', 'rosbags_decode',
                                        'one_by_one_decode', 'at_once_decode')}
