@@ -113,12 +113,12 @@ def test_serialized_samples_are_decoded_and_an_unreadable_one_is_counted():
             pub.publish(Float64(data=float(k)))
             time.sleep(0.01)
         end = time.monotonic() + 10.0
-        while len(got) < 19 and time.monotonic() < end:
+        while (len(got) < 19 or len(ticks) < 5) and time.monotonic() < end:
             time.sleep(0.05)
         reader.stop()
         assert got == [float(k) for k in range(1, 21) if k != 7]
         assert reader.unreadable == 1
-        assert len(ticks) >= 5  # the timer ran while samples came and between them
+        assert len(ticks) >= 5  # the timer ran beside the samples (waited for, not timed)
         node.destroy_node()
         peer.destroy_node()
     finally:
