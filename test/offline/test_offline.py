@@ -410,6 +410,34 @@ def test_joint_state_decoder_agrees_with_rosbags():
     assert cdr.decode_one(big_endian) is None  # left to rosbags
 
 
+def test_stream_decoder_is_decode_one_on_a_stream_whose_layout_changes():
+    # runs of one layout, then another: other names of the same byte length (same size,
+    # other fixed bytes), other array lengths, another frame, and back
+    from rosbags.typesys import get_typestore, Stores
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    JS = ts.types['sensor_msgs/msg/JointState']
+    Hdr = ts.types['std_msgs/msg/Header']
+    Time = ts.types['builtin_interfaces/msg/Time']
+    rng = np.random.default_rng(11)
+    shapes = [(['ab'], 1, 1, 0, 'f'), (['cd'], 1, 1, 0, 'f'), (['ab'], 1, 0, 0, 'f'),
+              (['ab', 'cd'], 2, 2, 2, 'f'), (['ab'], 1, 1, 0, 'frame'), (['ab'], 1, 1, 0, 'f')]
+    decoder = cdr.StreamDecoder()
+    seen = 0
+    for names, n_pos, n_vel, n_eff, frame in shapes * 3:
+        for _ in range(int(rng.integers(1, 6))):
+            msg = JS(Hdr(Time(int(rng.integers(0, 10**9)), int(rng.integers(0, 10**9))), frame),
+                     names, rng.normal(size=n_pos), rng.normal(size=n_vel),
+                     rng.normal(size=n_eff))
+            raw = ts.serialize_cdr(msg, JS.__msgtype__)
+            got = decoder(raw)
+            assert got == cdr.decode_one(raw)
+            assert got[2] == names and list(got[3]) == list(msg.position)
+            seen += 1
+    assert seen > len(shapes) * 3
+    assert decoder(bytes([0, 0, 0, 0]) + bytes(raw[4:])) is None  # big-endian: not read
+
+
 def _reference_decode(raw, joint, ts):
     """decode_joint_states' answer, message by message with rosbags and joint_sample."""
     from thickwrap_ros.model.joint_input import joint_sample

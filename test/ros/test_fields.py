@@ -19,10 +19,12 @@ def test_the_message_has_the_fields_of_the_table_in_its_order():
 
 
 def test_every_field_has_a_reading_attribute_a_unit_and_a_description():
-    attributes = {f.name for f in dataclasses.fields(Reading)}
+    attributes = [f.name for f in dataclasses.fields(Reading)]
     for f in FIELDS:
         assert f.reading in attributes, f.name
         assert f.unit and f.description, f.name
+    # the float fields follow the stamp in table order: the compiled row fills them by position
+    assert attributes[3:3 + len(NUMERIC)] == [f.reading for f in NUMERIC]
     # the compiled loop's row: one column per float field, in table order
     assert [c.name for c in Out] == [f.name.upper() for f in NUMERIC]
     assert [int(c) for c in Out] == list(range(len(NUMERIC)))

@@ -1,7 +1,7 @@
 """
 sensor_msgs/JointState from little-endian CDR bytes, one message at a time or many at once.
 
-The node reads its samples with ``decode_one`` (``ros.conversion.joint_state_of``: the
+The node reads its samples with a ``StreamDecoder`` (``ros.conversion.joint_state_of``: the
 message's bytes as the middleware gives them, without building rclpy's message object),
 and ``process`` reads a bag's with ``matching`` and ``columns`` (``offline.bag``).
 
@@ -100,6 +100,49 @@ def decode_one(buf: bytes):
         struct.unpack_from(f'<{m}d', buf, p) if m else () for p, m in (lay.position, lay.velocity)
     ]
     return sec, nsec, list(lay.names), arrays[0], arrays[1]
+
+
+class StreamDecoder:
+    """
+    ``decode_one`` for a stream of messages: the layout of the last one is kept.
+
+    A message of the same size whose fixed bytes (all but the stamp and the doubles, as in
+    ``fixed_bytes``) equal the last one's has its layout: its stamp and arrays are read by one
+    ``Struct`` at the same offsets, without walking the names again. Any other message is
+    read by ``decode_one``, and its layout kept. The kept state is one tuple, replaced whole,
+    so that threads may share a decoder.
+    """
+
+    def __init__(self):
+        self._last = None  # (size, ((start, end, bytes), ...), Struct, names, counts)
+
+    def __call__(self, buf: bytes):
+        """Return what ``decode_one`` returns for ``buf``."""
+        last = self._last
+        if last is not None and len(buf) == last[0]:
+            for a, b, ref in last[1]:
+                if buf[a:b] != ref:
+                    break
+            else:
+                values = last[2].unpack_from(buf)
+                m = last[4]
+                return (values[0], values[1], list(last[3]), values[2:2 + m],
+                        values[2 + m:])
+        lay = layout(buf)
+        if lay is None:
+            return None
+        self._last = self._keep(buf, lay)
+        return decode_one(buf)
+
+    @staticmethod
+    def _keep(buf: bytes, lay: Layout) -> tuple:
+        """The fixed segments of ``buf`` and the Struct of its stamp, positions, velocities."""
+        (p0, m0), (p1, m1), (p2, m2) = lay.position, lay.velocity, lay.effort
+        bounds = ((0, STAMP.start), (STAMP.stop, p0), (p0 + 8 * m0, p1), (p1 + 8 * m1, p2),
+                  (p2 + 8 * m2, len(buf)))
+        fixed = tuple((a, b, bytes(buf[a:b])) for a, b in bounds if b > a)
+        fmt = (f'<{STAMP.start}xiI{p0 - STAMP.stop}x{m0}d{p1 - p0 - 8 * m0}x{m1}d')
+        return len(buf), fixed, struct.Struct(fmt), lay.names, m0
 
 
 def _column(rows: np.ndarray, start: int, dtype: str) -> np.ndarray:

@@ -52,15 +52,19 @@ class TakenJointState(NamedTuple):
     velocity: tuple
 
 
+_DECODE = cdr.StreamDecoder()
+
+
 def joint_state_of(data: bytes):
     """
     Return the JointState in ``data`` (serialized, as the middleware gives it).
 
-    Little-endian CDR (what every rmw of Jazzy writes) is read by ``model.cdr.decode_one``,
-    a few microseconds where rclpy's message object costs tens; anything else by rclpy.
+    Little-endian CDR (what every rmw of Jazzy writes) is read by a ``model.cdr.StreamDecoder``
+    (a driver's stream repeats its layout), a few microseconds where rclpy's message object
+    costs tens; anything else by rclpy.
     """
     try:
-        dec = cdr.decode_one(data)
+        dec = _DECODE(data)
     except ValueError:
         dec = None
     if dec is None:

@@ -46,13 +46,16 @@ class Status(enum.IntEnum):
 _FROM_TRACKER = {OK: Status.OK, OUT_OF_RANGE: Status.OUT_OF_RANGE, BAD_INPUT: Status.BAD_INPUT}
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class Reading:
     """
     The answer to one sample. SI units; every number finite (0.0 where undefined).
 
     Its fields are those of ``fields.FIELDS`` (by ``Field.reading``), with the stamp ``t``
-    and the pose.
+    and the pose. The float fields follow ``t`` in table order (``fields.NUMERIC_READING``,
+    a test pins it), so that the compiled loop's row ``fields.Out`` gives them positionally.
+    A reading is not changed once made (it is not frozen: a frozen dataclass' constructor
+    costs four times as much, on the node's per-sample path).
     """
 
     status: Status
@@ -60,19 +63,19 @@ class Reading:
     t: float  # stamp [s]
     theta: float  # joint angle the reading is for [rad]
     theta_dot: float  # joint velocity used (given or estimated) [rad/s]
-    excitation: float  # neural excitation u, 0..1
-    activation: float  # activation a after the first-order dynamics, 0..1
     length: float = 0.0  # centerline length [m]
     length_rate: float = 0.0  # dl/dt [m/s]
     moment_arm: float = 0.0  # -dl/dtheta [m]
     line_of_action_moment_arm: float = 0.0  # lever of the free line B -> I [m]
     strain: float = 0.0
-    wrap_angle: float = 0.0  # [rad]
-    in_contact: bool = False
+    excitation: float = 0.0  # neural excitation u, 0..1
+    activation: float = 0.0  # activation a after the first-order dynamics, 0..1
     force: float = 0.0  # Hill force along the tendon [N]
     passive_force: float = 0.0  # [N]
     torque: float = 0.0  # F * moment_arm [N m]
     normalized_fiber_length: float = 0.0
+    wrap_angle: float = 0.0  # [rad]
+    in_contact: bool = False
     restarted: bool = False  # this sample began a new stream (its stamp went back)
     sample: Sample | None = None  # the tracker's pose and joint quantities (channel, OK)
     pose_of: object = None  # a compiled OK sample: called with no argument, gives its Pose
@@ -187,11 +190,10 @@ class MuscleChannel:
                 restarted,
             )
         return Reading(
-            Status.OK, '', t, theta, theta_dot, u, act,
+            Status.OK, '', t, theta, theta_dot,
             p.length, smp.length_rate, smp.moment_arm, smp.line_of_action_moment_arm,
-            p.strain, p.wrap_angle, bool(p.in_contact),
-            hill.force, hill.passive_force, torque, hill.normalized_fiber_length,
-            restarted, smp,
+            p.strain, u, act, hill.force, hill.passive_force, torque,
+            hill.normalized_fiber_length, p.wrap_angle, bool(p.in_contact), restarted, smp,
         )  # fmt: skip
 
     def _check(self, t, theta, theta_dot, given, u):
@@ -224,5 +226,6 @@ class MuscleChannel:
     def _fail(status, message, t, theta, u, act, theta_dot=0.0, restarted=False) -> Reading:
         return Reading(
             status, message, _finite(t), _finite(theta), _finite(theta_dot),
-            min(1.0, max(0.0, _finite(u))), _finite(act), restarted=restarted,
+            excitation=min(1.0, max(0.0, _finite(u))), activation=_finite(act),
+            restarted=restarted,
         )  # fmt: skip

@@ -27,6 +27,7 @@ at 1 kHz).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 import math
 
 import numpy as np
@@ -264,10 +265,9 @@ class FastChannel:
             return self._channel_step(t, theta, theta_dot, excitation, activation=activation)
         row = self._poses[0].copy()
         self._store(1, row)
-        v = dict(zip(NUMERIC_READING, self._out[0].tolist()))
-        o = self._o
-        return Reading(Status.OK, '', tf, in_contact=bool(row[PoseRow.IN_CONTACT]),
-                       pose_of=lambda: pose_of(row, v['theta'], o), **v)
+        values = self._out[0].tolist()  # the float fields in Reading's order (fields.Out)
+        return Reading(Status.OK, '', tf, *values, bool(row[PoseRow.IN_CONTACT]),
+                       pose_of=partial(pose_of, row, values[Out.JOINT_POSITION], self._o))
 
     def run(self, t, theta, theta_dot, excitation, errors=None, progress=None,
             chunk: int = CHUNK, activation=None) -> Trajectory:
