@@ -136,7 +136,7 @@ class StreamDecoder:
 
     @staticmethod
     def _keep(buf: bytes, lay: Layout) -> tuple:
-        """The fixed segments of ``buf`` and the Struct of its stamp, positions, velocities."""
+        """Return the fixed segments of ``buf`` and the Struct of its stamp and arrays."""
         (p0, m0), (p1, m1), (p2, m2) = lay.position, lay.velocity, lay.effort
         bounds = ((0, STAMP.start), (STAMP.stop, p0), (p0 + 8 * m0, p1), (p1 + 8 * m1, p2),
                   (p2 + 8 * m2, len(buf)))
