@@ -138,6 +138,35 @@ def test_contour_is_consistent(deltoid):
     assert np.allclose(centre, 0.5 * (outer_b + inner_b), atol=1e-15)
 
 
+@pytest.mark.parametrize('method', ['fast', 'lean'])
+def test_compiled_contour_is_the_interval_by_interval_integration(method):
+    # wrap.wrapped_contour's one compiled call against the same fixed steps taken from
+    # Python, one interval at a time, and the points of centerline_points; and against the
+    # reference (scipy) path's contour
+    from thickwrap_ros.solver import wrap
+
+    m = load_muscles(thesis_config_path())[0].model(integrator=method)
+    ref = load_muscles(thesis_config_path())[0].model(integrator='reference')
+    for theta in (0.0, 0.6, 1.2):
+        pose = m.solve(theta)
+        n = 40
+        sig = np.linspace(pose.sigma_a, pose.sigma_b, n)
+        steps = max(1, math.ceil(wrap.fixed_step_count(pose.sigma_a, pose.sigma_b, method)
+                                 / (n - 1)))
+        s = [pose.s_oa]
+        for k in range(n - 1):
+            s.append(wrap.fixed_steps(m.surface, m.profile, sig[k], sig[k + 1], s[-1],
+                                      pose.strain, steps, method)[0])
+        by_hand = wrap.centerline_points(m.surface, m.profile, pose.sigma_a, pose.sigma_b,
+                                         np.array(s), pose.strain)
+        got = wrap.wrapped_contour(m.surface, m.profile, pose.sigma_a, pose.sigma_b, pose.s_oa,
+                                   pose.strain, n, method)
+        np.testing.assert_allclose(got[3, :, 0], s, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(got[:3], by_hand, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(m.contour(pose), ref.contour(ref.solve(theta)), rtol=0,
+                                   atol=1e-9 * m.profile.l0)
+
+
 def test_geometry_plot(deltoid, save_figure):
     """Draw the deltoid at three angles into $THICKWRAP_FIGURE_DIR (geometry_<path>.png)."""
     import os

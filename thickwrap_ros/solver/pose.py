@@ -368,10 +368,8 @@ class Model:
 
         if not pose.in_contact:  # free straight muscle (contact.py)
             return free(pose.o, pose.e_cb, 0.0, pose.length, n_wrap + 2 * n_free - 2)
-        s_vals = wrap.s_along(
-            self.surface, prof, pose.sigma_a, pose.sigma_b, pose.s_oa, eps, n_wrap, self.integrator
-        )
-        mid = wrap.centerline_points(self.surface, prof, pose.sigma_a, pose.sigma_b, s_vals, eps)
+        mid = wrap.wrapped_contour(self.surface, prof, pose.sigma_a, pose.sigma_b, pose.s_oa,
+                                   eps, n_wrap, self.integrator)[:3]
         fa = self.surface.frame(pose.sigma_a)
         pa = prof.at(pose.s_oa, eps)
         e_ca = (pa.cos_a * fa.tx + pa.sin_a * fa.nx, pa.cos_a * fa.ty + pa.sin_a * fa.ny)

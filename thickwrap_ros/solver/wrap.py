@@ -31,8 +31,9 @@ from scipy.integrate import solve_ivp
 from scipy.integrate._ivp import dop853_coefficients as _dop853
 
 from . import kernel, lean, shapes
-from .surface import Surface
-from .thickness import Profile
+from .jit import jit
+from .surface import Frame, Surface
+from .thickness import Profile, profile_point, ProfilePoint
 
 #: Relative and absolute tolerances of the inner integration (absolute in units of l0).
 INNER_RTOL = 1e-12
@@ -201,31 +202,67 @@ def integrate(
     return Wrap(s_ob, kappa_eps, kappa_v, pull, ra.f, rb.f, fa, pa, fb, pb)
 
 
-def s_along(
-    surface: Surface,
-    profile: Profile,
-    sigma_a: float,
-    sigma_b: float,
-    s_oa: float,
-    eps: float,
-    n: int,
-    method: str = AUTO,
-    max_wrap: float = MAX_WRAP_SIGMA,
-) -> np.ndarray:
-    """s(sigma) at n equally spaced sigmas from sigma_A to sigma_B."""
-    check_arc(sigma_a, sigma_b, max_wrap)
-    sig = np.linspace(sigma_a, sigma_b, n)
-    if sigma_b == sigma_a:
-        return np.full(n, float(s_oa))
+def wrapped_contour(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float,
+                    s_oa: float, eps: float, n: int, method: str = AUTO) -> np.ndarray:
+    """
+    Return the wrapped centerline and boundaries at n sigmas from sigma_A to sigma_B (Eq. 3.27).
+
+    An array (4, n, 2): centerline r_P, outer boundary r_P + b e_C_perp, inner boundary
+    r_P - b e_C_perp = x_Q (Appendix A), and s(sigma) in column 0 of the last. On a compiled
+    integrator one call of ``points_along`` integrates s(sigma) interval by interval with the
+    fixed steps of at most the method's largest step and places the points; otherwise scipy's s(sigma)
+    and ``centerline_points``.
+    """
+    check_arc(sigma_a, sigma_b, MAX_WRAP_SIGMA)
     method = choose(method, surface)
-    if method in SETTINGS:
-        out = [float(s_oa)]
-        steps = max(1, math.ceil(fixed_step_count(sigma_a, sigma_b, method) / (n - 1)))
-        for k in range(n - 1):
-            out.append(fixed_steps(surface, profile, sig[k], sig[k + 1], out[-1], eps, steps,
-                                   method)[0])
-        return np.array(out)
-    return _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps, sig)[0]
+    sig = np.linspace(sigma_a, sigma_b, n)
+    out = np.zeros((4, n, 2))
+    if method not in SETTINGS or sigma_b == sigma_a:
+        s_vals = (np.full(n, float(s_oa)) if sigma_b == sigma_a else
+                  _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps, sig)[0])
+        out[:3] = centerline_points(surface, profile, sigma_a, sigma_b, s_vals, eps)
+        out[3, :, 0] = s_vals
+        return out
+    steps = max(1, math.ceil(fixed_step_count(sigma_a, sigma_b, method) / (n - 1)))
+    status = points_along(surface.kernel_args, profile.kernel_args, SETTINGS[method], sig,
+                          float(s_oa), float(eps), steps, out)
+    if status != kernel.WRAP_OK:
+        raise ArithmeticError(kernel.wrap_message(status, out[3, 0, 0]))
+    return out
+
+
+@jit
+def points_along(surf, prof, fixed, sig, s_oa, eps, steps, out):
+    """
+    Fill ``out`` (``wrapped_contour``'s (4, n, 2) array) at the sigmas ``sig``; return the status.
+
+    s(sigma) runs from s_OA by ``steps`` fixed steps of the integrator of ``fixed`` (Eq.
+    6.47) over each interval; at each sigma Q(sigma) and its frame (``shapes.frame``) and
+    b, alpha at (s, eps) (``thickness.profile_point``) place the points of Eq. (3.27). On a
+    failed step the status is the integrator's, and out[3, 0, 0] the s it reached.
+    """
+    is_lean = kernel.FixedStep(*fixed).lean
+    s = s_oa
+    for i in range(sig.shape[0]):
+        if i > 0:
+            if is_lean:
+                s, _, _, status = lean.lean_wrap(surf, prof, fixed, sig[i - 1], sig[i], s, eps,
+                                                 steps)
+            else:
+                s, _, _, status = kernel.erk_wrap(surf, prof, fixed, sig[i - 1], sig[i], s, eps,
+                                                  steps)
+            if status != kernel.WRAP_OK:
+                out[3, 0, 0] = s
+                return status
+        fr = Frame(*shapes.frame(surf, sig[i]))
+        p = ProfilePoint(*profile_point(prof, s, eps))
+        px = p.cos_a * fr.nx - p.sin_a * fr.tx
+        py = p.cos_a * fr.ny - p.sin_a * fr.ty
+        out[0, i, 0], out[0, i, 1] = fr.x + p.b * px, fr.y + p.b * py
+        out[1, i, 0], out[1, i, 1] = fr.x + 2.0 * p.b * px, fr.y + 2.0 * p.b * py
+        out[2, i, 0], out[2, i, 1] = fr.x, fr.y
+        out[3, i, 0] = s
+    return kernel.WRAP_OK
 
 
 def _solve_ivp(surface, profile, sigma_a, sigma_b, s_oa, eps, t_eval=None) -> np.ndarray:
@@ -275,7 +312,7 @@ def centerline_points(
     eps: float,
 ) -> np.ndarray:
     """
-    Return the wrapped centerline and boundaries at the sigmas of ``s_along`` (Eq. 3.27).
+    Return the wrapped centerline and boundaries where s(sigma) = s_vals (Eq. 3.27).
 
     Returns an array (3, n, 2): centerline r_P, outer boundary r_P + b e_C_perp and
     inner boundary r_P - b e_C_perp = x_Q (Appendix A).

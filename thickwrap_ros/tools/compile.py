@@ -11,9 +11,9 @@ installed tree the executables import from; on a ROS install it is the step afte
 The work is the node's, ``sweep``'s and ``process``'s own: every shipped preset is loaded and
 checked as the node checks it (the trial solves), each muscle's channel answers a short
 abduction cycle through the compiled per-sample call and the compiled trajectory loop
-(lift-off and touchdown included), on each compiled integrator, the characteristic curves
-are swept, and a short record of raw EMG goes through the live EMG chain and the neural
-activation. Afterwards
+(lift-off and touchdown included) with the contours the node draws, on each compiled
+integrator, the characteristic curves are swept, and a short record of raw EMG goes
+through the live EMG chain and the neural activation. Afterwards
 every kernel of ``solver.jit.KERNELS`` must be in the cache; one that is not is an error
 (a kernel the warm-up misses would be compiled on a user's first sample).
 
@@ -60,8 +60,10 @@ def warm_up(config_dir: str) -> int:
                 reason = fast.warm_up()
                 if reason is not None:
                     raise RuntimeError(f'the compiled per-sample call failed: {reason}')
-                for k in range(len(t)):  # the node's path, sample by sample
-                    fast.step(t[k], theta[k], theta_dot[k], u[k])
+                for k in range(len(t)):  # the node's path, sample by sample, and its contour
+                    r = fast.step(t[k], theta[k], theta_dot[k], u[k])
+                    if r.ok and k % 20 == 0:
+                        fast.model.contour(r.pose)
                 # process' path: the trajectory loop with its fallback, velocities estimated
                 FastChannel(cfg.channel(integrator)).run(t, theta, np.full(len(t), math.nan), u)
             characteristic_curves(cfg, n=25)
