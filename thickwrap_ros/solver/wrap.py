@@ -205,7 +205,7 @@ def integrate(
 def wrapped_contour(surface: Surface, profile: Profile, sigma_a: float, sigma_b: float,
                     s_oa: float, eps: float, n: int, method: str = AUTO) -> np.ndarray:
     """
-    Return the wrapped centerline and boundaries at n sigmas from sigma_A to sigma_B (Eq. 3.27).
+    Return the wrapped centerline and boundaries at n sigmas, sigma_A to sigma_B (Eq. 3.27).
 
     An array (4, n, 2): centerline r_P, outer boundary r_P + b e_C_perp, inner boundary
     r_P - b e_C_perp = x_Q (Appendix A), and s(sigma) in column 0 of the last. On a compiled
