@@ -209,9 +209,9 @@ def wrapped_contour(surface: Surface, profile: Profile, sigma_a: float, sigma_b:
 
     An array (4, n, 2): centerline r_P, outer boundary r_P + b e_C_perp, inner boundary
     r_P - b e_C_perp = x_Q (Appendix A), and s(sigma) in column 0 of the last. On a compiled
-    integrator one call of ``points_along`` integrates s(sigma) interval by interval with the
-    fixed steps of at most the method's largest step and places the points; otherwise scipy's s(sigma)
-    and ``centerline_points``.
+    integrator one call of ``points_along`` integrates s(sigma) interval by interval, in
+    fixed steps of at most the method's largest step, and places the points; otherwise
+    scipy's s(sigma) and ``centerline_points``.
     """
     check_arc(sigma_a, sigma_b, MAX_WRAP_SIGMA)
     method = choose(method, surface)
