@@ -44,6 +44,23 @@ def joint_state(sec, nanosec=0, names=('shoulder_abduction',), positions=(0.5,),
     return m
 
 
+def until_torque(peer, torques, sec, names=('shoulder_abduction',), theta=0.7):
+    """
+    Send samples at ``theta``, 0.05 s of stamp apart from ``sec``, until a joint torque comes.
+
+    The node publishes ``joint_torque`` while the topic has a subscriber, so from when it has
+    discovered the peer's; the torques of these samples are then cleared.
+    """
+    for k in range(100):
+        peer.js.publish(joint_state(sec + k // 20, (k % 20) * 50_000_000, names=names,
+                                    positions=(theta,)))
+        if peer.spin_until(lambda: bool(torques), 0.2):
+            peer.spin_until(lambda: False, 0.2)
+            torques.clear()
+            return
+    raise AssertionError('no joint_torque after 100 samples in 20 s')
+
+
 class Peer:
     """A test node: publishes JointState on a topic and collects MuscleState answers."""
 
@@ -489,12 +506,16 @@ def test_markers_have_stable_ids_and_a_colour_per_muscle(ctx):
             peer.node.create_subscription(
                 MuscleState, topic, lambda m: states.setdefault(m.name, []).append(m), 10
             )
-        peer.spin_until(lambda: False, 0.5)
+        until_torque(peer, torques, 4004)
         peer.js.publish(joint_state(4010, 250, positions=(0.7,), velocity=0.3))
-        assert peer.spin_until(lambda: torques and len(states) == 2, 5.0)
-        tq = torques[-1]
-        d, c = states['deltoid'][-1], states['copy'][-1]
-        assert (tq.header.stamp.sec, tq.header.stamp.nanosec) == (4010, 250)
+
+        def stamped(msgs):
+            return [m for m in msgs if (m.header.stamp.sec, m.header.stamp.nanosec) == (4010, 250)]
+
+        assert peer.spin_until(lambda: stamped(torques) and all(
+            stamped(states.get(m, [])) for m in ('deltoid', 'copy')), 5.0)
+        tq = stamped(torques)[0]
+        d, c = stamped(states['deltoid'])[0], stamped(states['copy'])[0]
         assert list(tq.name) == ['shoulder_abduction'] and list(tq.position) == [0.7]
         assert list(tq.velocity) == [0.3]
         assert d.torque != c.torque
@@ -526,7 +547,7 @@ def test_the_shoulder_preset_runs_in_the_node_with_the_net_torque(ctx):
         for pub in drives:
             peer.spin_until(lambda: pub.get_subscription_count() > 0, 10.0)
             pub.publish(Float64(data=1.0))
-        peer.spin_until(lambda: False, 0.5)
+        until_torque(peer, torques, 4990, names=(mf.joint.name,), theta=0.1)
         for k, th in enumerate((0.1, 0.8, 1.6)):
             sec = 5000 + k
             peer.js.publish(joint_state(sec, names=(mf.joint.name,), positions=(th,)))

@@ -558,7 +558,9 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
             counts.refused += 1
         else:
             counts.answered += 1
-        if all(r.ok for r in readings):
+        # built and published only while something subscribes (as the contour): a DDS
+        # write costs the sample path as much as the solve's Python around it
+        if all(r.ok for r in readings) and self.torque_pub.get_subscription_count():
             torque = conversion.torque_bytes(self.frame_id, self.model.joint.name)
             self.torque_pub.publish(torque.pack(readings, stamp))
 
