@@ -132,7 +132,7 @@ def refused(mutate, match, node_keys=()):
 
 def test_unknown_keys_are_refused_by_name():
     refused(lambda p: p['m1'].update(colour='red'), r'unknown parameter m1\.colour')
-    refused(lambda p: p['joint'].update(axis=1.0), r'unknown parameter joint\.axis')
+    refused(lambda p: p['joint'].update(twist=1.0), r'unknown parameter joint\.twist')
     refused(lambda p: p.update(rrd_path='x.rrd'), r'unknown parameter rrd_path')
     refused(lambda p: p['head'].update(radius=0.02), r'head\.radius for shape ellipse')
     refused(lambda p: p['m1'].update(tan_alpha=0.1), r'm1\.tan_alpha for profile deltoid')

@@ -40,6 +40,13 @@ origin, theta is the angle of the humeral axis from the downward vertical, posit
 -x, and the insertion is I = J + d (-sin theta, -cos theta) + o (cos theta, -sin theta)
 (``solver.drives.HumerusDrive``).
 
+A 3-D model (issue 26) adds ``joint.axis`` and ``joint.reference``, the shapes ``sphere``,
+``cylinder`` and ``elliptic_cylinder``, three-component points and a muscle's
+``insertion_axial``; a planar file is the special case axis [0, 0, -1], reference
+[0, -1, 0], z = 0, and loads as before. ``spatial_file`` says which muscle is 3-D and
+builds its ``solver.spatial`` model; ``MuscleSpec.model``, ``tracker`` and ``channel`` give
+the 3-D solver's for a 3-D muscle.
+
 ``load`` returns a frozen ``ModelFile``; ``ModelFile.model(name)`` builds the solver's
 ``Model`` and ``ModelFile.hill(name)`` the ``HillParameters`` of a muscle. ``dump`` writes
 a ``ModelFile`` back in the same schema. No ROS import: the node, ``sweep`` and ``fit``
@@ -55,6 +62,7 @@ import os
 
 import yaml
 
+from . import spatial_file
 from .schema import (
     EMG_FIELDS,
     END_FIELDS,
@@ -62,8 +70,12 @@ from .schema import (
     KEYS,
     muscle_fields,
     NODE_PARAMS,
+    OPTIONAL_SHAPE_FIELDS,
+    PLANAR_AXIS,
+    PLANAR_REFERENCE,
     PROFILE_FIELDS,
     SHAPE_FIELDS,
+    SPATIAL_SHAPES,
 )
 from .spec import coerce, ConfigError, Spec
 from ..solver.channel import MAX_JOINT_VELOCITY, MuscleChannel
@@ -71,6 +83,7 @@ from ..solver.drives import HumerusDrive
 from ..solver.muscle import HillParameters
 from ..solver.outline import DEFAULT_SMOOTHING, Outline, OutlineError
 from ..solver.pose import Model
+from ..solver.spatial.tracker3d import Tracker3D
 from ..solver.surface import Ellipse, Surface
 from ..solver.thickness import cone, constant, curved_parabola, deltoid_parabola, Profile
 from ..solver.tracker import Tracker
@@ -103,31 +116,62 @@ def _check(name: str, key: Spec, value):
 @dataclass(frozen=True)
 class Joint:
     name: str
-    centre: tuple
+    centre: tuple  # (x, y), or (x, y, z) with z != 0 [m]
     min_angle: float  # [rad]
     max_angle: float  # [rad]
     rhythm: float = 1.0  # humerus turn per unit theta [-]
+    axis: tuple = PLANAR_AXIS  # unit; theta turns the humerus about it (right-hand rule)
+    reference: tuple = PLANAR_REFERENCE  # unit, perpendicular to axis: the humerus at theta = 0
+
+    def spatial_keys(self) -> dict:
+        """Return axis and reference when they are not the planar model's (else nothing)."""
+        return {k: list(getattr(self, k)) for k, v in
+                (('axis', PLANAR_AXIS), ('reference', PLANAR_REFERENCE))
+                if tuple(getattr(self, k)) != v}
 
 
 @dataclass(frozen=True)
 class SurfaceSpec:
     name: str
-    shape: str  # 'ellipse', 'circle' or 'outline'
-    a1: float = 0.0  # semi-axes [m]; a circle has a1 = a2 = radius (0 for an outline)
-    a2: float = 0.0
+    shape: str  # one of schema.SHAPES
+    a1: float = 0.0  # semi-axes [m]; a circle, sphere, cylinder has a1 = a2 = radius
+    a2: float = 0.0  # (0 for an outline)
     points: tuple = ()  # outline: the points as read, flat (x0, y0, x1, y1, ...) [m]
     points_file: str = ''  # outline: the file as written in the params file ('' inline)
     points_path: str = ''  # outline: the file read, resolved
-    centre: tuple = (0.0, 0.0)  # outline: shift [m]
+    centre: tuple = (0.0, 0.0)  # outline: shift; a 3-D shape: its centre [m]
     scale: float = 1.0  # outline: scale [-]
     smoothing: float = DEFAULT_SMOOTHING  # outline: noise RMS the fit smooths [m]
+    axis: tuple = spatial_file.EXTRUSION_AXIS  # cylinder, elliptic_cylinder: unit axis
+    major_axis: tuple = spatial_file.PLANAR_MAJOR_AXIS  # elliptic_cylinder: unit, along a1
+
+    @property
+    def spatial(self) -> bool:
+        """Tell whether the shape is a 3-D one (sphere, cylinder, elliptic_cylinder)."""
+        return self.shape in SPATIAL_SHAPES
 
     def build(self) -> Surface:
+        """Return the planar surface (a 3-D shape has none: ``build3d``)."""
+        if self.spatial:
+            raise ModelFileError(f'{self.name}: a {self.shape} is a 3-D surface; it has no '
+                                 'planar form')
         if self.shape == 'outline':
             return _outline(self.points, self.smoothing, self.centre, self.scale)
         return Ellipse(self.a1, self.a2)
 
+    def build3d(self):
+        """Return the 3-D surface (``spatial_file.surface``)."""
+        return spatial_file.surface(self)
+
     def block(self) -> dict:
+        if self.shape in ('sphere', 'cylinder'):
+            out = {'shape': self.shape, 'centre': list(self.centre)}
+            if self.shape == 'cylinder':
+                out['axis'] = list(self.axis)
+            return {**out, 'radius': self.a1}
+        if self.shape == 'elliptic_cylinder':
+            return {'shape': self.shape, 'centre': list(self.centre), 'axis': list(self.axis),
+                    'major_axis': list(self.major_axis), 'a1': self.a1, 'a2': self.a2}
         if self.shape == 'circle':
             return {'shape': 'circle', 'radius': self.a1}
         if self.shape == 'outline':
@@ -307,8 +351,17 @@ class MuscleSpec:
     profile: ProfileSpec
     hill: HillParameters
     emg: EMGMap = field(default_factory=EMGMap)
+    insertion_axial: float = 0.0  # insertion I: along joint.axis [m]
 
-    def drive(self) -> HumerusDrive:
+    @property
+    def spatial(self) -> bool:
+        """Tell whether the muscle is 3-D and goes to the 3-D solver (``spatial_file``)."""
+        return spatial_file.is_spatial(self)
+
+    def drive(self):
+        """Return the planar ``HumerusDrive``, or for a 3-D muscle the ``JointDrive``."""
+        if self.spatial:
+            return spatial_file.drive(self)
         return HumerusDrive(
             self.origin,
             self.joint.centre,
@@ -317,11 +370,22 @@ class MuscleSpec:
             self.joint.rhythm,
         )
 
-    def model(self, integrator: str = 'auto') -> Model:
-        """Build the solver's Model (surface, profile, drive) of this muscle."""
+    def model(self, integrator: str = 'auto'):
+        """
+        Return the solver's model (surface, profile, drive) of this muscle.
+
+        A planar muscle: the planar ``Model``; a 3-D one: ``solver.spatial``'s ``Model3D``
+        (its reference path; ``integrator`` is the planar solver's choice).
+        """
+        if self.spatial:
+            return self.model3d()
         return Model(
             self.surface.build(), self.profile.build(), self.drive(), integrator=integrator
         )
+
+    def model3d(self):
+        """Build the 3-D solver's ``Model3D`` of this muscle, planar or not."""
+        return spatial_file.model(self, self.profile.build())
 
     def thin_model(self, integrator: str = 'auto') -> Model:
         """Build the thin string over the same geometry (b = 0, nu = 0)."""
@@ -341,8 +405,13 @@ class MuscleSpec:
         return self.joint.max_angle
 
     def tracker(self, integrator: str = 'auto') -> Tracker:
-        """Return a tracker that answers OUT_OF_RANGE outside the joint's angle range."""
-        return Tracker(
+        """
+        Return a tracker that answers OUT_OF_RANGE outside the joint's angle range.
+
+        A 3-D muscle's is the ``Tracker3D``.
+        """
+        kind = Tracker3D if self.spatial else Tracker
+        return kind(
             self.model(integrator), min_angle=self.joint.min_angle, max_angle=self.joint.max_angle
         )
 
@@ -365,6 +434,7 @@ class MuscleSpec:
             'origin': list(self.origin),
             'insertion_distance': self.insertion_distance,
             'insertion_offset': self.insertion_offset,
+            **({'insertion_axial': self.insertion_axial} if self.insertion_axial else {}),
             'profile': self.profile.kind,
             'l0': self.profile.l0,
         }
@@ -377,7 +447,7 @@ class MuscleSpec:
         """Return a copy with some of the block's keys changed, checked as the loader does."""
         block = self.block()
         for k, v in values.items():
-            if k not in block and k not in EMG_FIELDS:
+            if k not in block and k not in EMG_FIELDS and k != 'insertion_axial':
                 raise ModelFileError(f'{self.name}.{k} is not a key of this muscle')
             block[k] = list(v) if isinstance(v, tuple) else v
         return _muscle(self.name, block, {self.surface.name: self.surface}, self.joint)
@@ -458,14 +528,20 @@ def _joint(block) -> Joint:
     block = _block('joint', block)
     table = KEYS['joint']
     _refuse_unknown('joint', block, table)
-    if block.get('rhythm') is None:  # optional: absent, or declared without a value
-        block = {**block, 'rhythm': 1.0}
-    v = _require('joint', block, table, table)
+    # optional: absent, or declared without a value
+    optional = {k: table[k].default for k in ('axis', 'reference') if block.get(k) is None}
+    if block.get('rhythm') is None:
+        optional['rhythm'] = 1.0
+    v = _require('joint', {**block, **optional}, table, table)
     if v['min_angle'] >= v['max_angle']:
         raise ModelFileError(
             f'joint.min_angle must be < joint.max_angle ({v["min_angle"]} >= {v["max_angle"]})'
         )
-    return Joint(v['name'], v['centre'], v['min_angle'], v['max_angle'], v['rhythm'])
+    axis = spatial_file.direction('joint.axis', v['axis'])
+    reference = spatial_file.direction('joint.reference', v['reference'])
+    spatial_file.check_joint(axis, reference)
+    return Joint(v['name'], spatial_file.stored_point(v['centre']), v['min_angle'],
+                 v['max_angle'], v['rhythm'], axis, reference)
 
 
 def _surface(name: str, block, base_dir: str | None = None) -> SurfaceSpec:
@@ -476,10 +552,26 @@ def _surface(name: str, block, base_dir: str | None = None) -> SurfaceSpec:
     _refuse_unknown(name, block, fields, f' for shape {shape} (its fields: {", ".join(fields)})')
     if shape == 'outline':
         return _outline_surface(name, block, base_dir)
+    if shape in SPATIAL_SHAPES:
+        return _spatial_surface(name, shape, block)
     v = _require(name, block, fields, table)
     if shape == 'circle':
         return SurfaceSpec(name, shape, v['radius'], v['radius'])
     return SurfaceSpec(name, shape, v['a1'], v['a2'])
+
+
+def _spatial_surface(name: str, shape: str, block: dict) -> SurfaceSpec:
+    """Check a sphere, cylinder or elliptic_cylinder block (``spatial_file``)."""
+    table = KEYS['<surface>']
+    optional = {k: (0.0, 0.0) for k in OPTIONAL_SHAPE_FIELDS if block.get(k) is None}
+    v = _require(name, {**block, **optional}, SHAPE_FIELDS[shape], table)
+    dirs = {k: spatial_file.direction(f'{name}.{k}', v[k])
+            for k in ('axis', 'major_axis') if k in v}
+    a1 = v.get('a1', v.get('radius'))
+    spec = SurfaceSpec(name, shape, a1, v.get('a2', a1),
+                       centre=spatial_file.stored_point(v['centre']), **dirs)
+    spatial_file.check_surface(spec)
+    return spec
 
 
 def _outline_surface(name: str, block: dict, base_dir: str | None) -> SurfaceSpec:
@@ -531,7 +623,8 @@ def _muscle(name: str, block, surfaces: dict, joint: Joint) -> MuscleSpec:
         fields,
         f' for profile {kind} (its own fields: {", ".join(PROFILE_FIELDS[kind])})',
     )
-    optional = {k: table[k].default for k in EMG_FIELDS if block.get(k) is None}
+    optional = {k: table[k].default for k in EMG_FIELDS + ('insertion_axial',)
+                if block.get(k) is None}
     v = _require(name, {**block, **optional}, fields, table)
     emg = emg_map(name, v)
     if v['surface'] not in surfaces:
@@ -556,19 +649,28 @@ def _muscle(name: str, block, surfaces: dict, joint: Joint) -> MuscleSpec:
         name,
         surface,
         joint,
-        v['origin'],
+        spatial_file.stored_point(v['origin']),
         v['insertion_distance'],
         v['insertion_offset'],
         prof,
         hill,
         emg,
+        v['insertion_axial'],
     )
     _check_geometry(spec)
     return spec
 
 
+def _check_angles(joint: Joint) -> list[float]:
+    n = INSERTION_CHECKS - 1
+    return [joint.min_angle + (joint.max_angle - joint.min_angle) * k / n for k in range(n + 1)]
+
+
 def _check_geometry(m: MuscleSpec) -> None:
     """Check that the ends lie outside the surface over the whole angle range."""
+    if m.spatial:
+        spatial_file.check_geometry(m, _check_angles(m.joint))
+        return
     surf = m.surface.build()
     if surf.contains(*m.origin):
         raise ModelFileError(
@@ -610,12 +712,16 @@ def check_solvable(m: MuscleSpec, integrator: str = 'auto') -> None:
 
 def _diagnose(m: MuscleSpec, theta: float, reason: str) -> str:
     n = m.name
-    surf = m.surface.build()
     prof = m.profile.build()
-    drive = m.drive()
+    if m.spatial:
+        c_o, c_i = spatial_file.clearance(m, theta)
+    else:
+        surf = m.surface.build()
+        c_o = surf.closest(*m.origin)[0]
+        c_i = surf.closest(*m.drive().insertion(theta))[0]
     ends = (
-        ('O', surf.closest(*m.origin)[0], prof.unstretched(0.0)),
-        ('I', surf.closest(*drive.insertion(theta))[0], prof.unstretched(m.profile.l0)),
+        ('O', c_o, prof.unstretched(0.0)),
+        ('I', c_i, prof.unstretched(m.profile.l0)),
     )
     for k, (end, clearance, b) in enumerate(ends):
         if b >= clearance:
@@ -779,7 +885,10 @@ def parameters(mf: ModelFile) -> list[tuple[str, Spec, object]]:
         ('muscles', KEYS['file']['muscles'], list(mf.muscle_names)),
     ]
     j = mf.joint
+    spatial = j.spatial_keys()
     for k in KEYS['joint']:
+        if k in ('axis', 'reference') and k not in spatial:
+            continue  # the planar model's: as a planar file declares them, not at all
         v = getattr(j, k)
         out.append((f'joint.{k}', KEYS['joint'][k], list(v) if isinstance(v, tuple) else v))
     for s in mf.surfaces:
@@ -809,7 +918,8 @@ def dump(mf: ModelFile, header: str = '') -> str:
     lines.append(
         f'    joint: {{name: {j.name}, centre: {_yaml_value(j.centre)}, '
         f'min_angle: {_yaml_value(j.min_angle)}, max_angle: {_yaml_value(j.max_angle)}'
-        + (f', rhythm: {_yaml_value(j.rhythm)}}}' if j.rhythm != 1.0 else '}')
+        + (f', rhythm: {_yaml_value(j.rhythm)}' if j.rhythm != 1.0 else '')
+        + ''.join(f', {k}: {_yaml_value(v)}' for k, v in j.spatial_keys().items()) + '}'
     )
     lines.append(f'    surfaces: {_yaml_value([s.name for s in mf.surfaces])}')
     for s in mf.surfaces:

@@ -158,11 +158,24 @@ SOURCE_PARAMS: dict[str, Spec] = {
 
 PROFILES = ('deltoid_parabola', 'cone', 'curved_parabola', 'constant')
 ACTIVATION_MODELS = ('first_order', 'lloyd_besier')
-SHAPES = ('ellipse', 'circle', 'outline')
+SHAPES = ('ellipse', 'circle', 'outline', 'sphere', 'cylinder', 'elliptic_cylinder')
+#: The shapes of the 3-D surfaces (``solver.spatial.surfaces``): a model with one is 3-D.
+SPATIAL_SHAPES = ('sphere', 'cylinder', 'elliptic_cylinder')
+#: The joint of a planar model (issue 26): theta turns the humerus toward -x about -z, and
+#: hangs it along -y at theta = 0.
+PLANAR_AXIS = (0.0, 0.0, -1.0)
+PLANAR_REFERENCE = (0.0, -1.0, 0.0)
+#: Range of each component of a direction (normalised when it is not of unit length).
+DIRECTION_RANGE = (-100.0, 100.0)
 
 
 def _d(low: float, high: float, description: str, runtime: bool = True, **kw) -> Spec:
     return Spec('double', description, runtime, low, high, **kw)
+
+
+def _direction(description: str, **kw) -> Spec:
+    return Spec('vector', description + '; a non-unit vector is normalised with a warning, a '
+                'zero one refused [-]', True, *DIRECTION_RANGE, **kw)
 
 
 #: The one table: block -> key -> Spec. 'file' holds the top-level lists; 'joint' the joint
@@ -185,7 +198,17 @@ KEYS: dict[str, dict[str, Spec]] = {
             nonempty=True,
         ),
         'centre': Spec(
-            'point', 'joint centre J [x, y] in the surface frame [m]', True, -2.0, 2.0
+            'point', 'joint centre J [x, y] or [x, y, z] in the surface frame (two '
+            'components: z = 0) [m]', True, -2.0, 2.0
+        ),
+        'axis': _direction(
+            'joint axis [x, y, z]: theta turns the humerus about it by the right-hand rule '
+            '(issue 26); optional, default [0, 0, -1] (the planar model: toward -x)',
+            default=PLANAR_AXIS,
+        ),
+        'reference': _direction(
+            "joint reference [x, y, z], perpendicular to axis: the humerus' direction from J "
+            'at theta = 0; optional, default [0, -1, 0]', default=PLANAR_REFERENCE,
         ),
         'min_angle': _d(-math.pi, math.pi, 'smallest valid angle theta [rad]'),
         'max_angle': _d(-math.pi, math.pi, 'largest valid angle theta [rad]'),
@@ -198,12 +221,20 @@ KEYS: dict[str, dict[str, Spec]] = {
     },
     '<surface>': {
         'shape': Spec(
-            'string', 'ellipse (a1, a2), circle (radius) or outline (points_file or points)',
+            'string', 'planar: ellipse (a1, a2), circle (radius) or outline (points_file or '
+            'points); 3-D: sphere (centre, radius), cylinder (centre, axis, radius) or '
+            'elliptic_cylinder (centre, axis, major_axis, a1, a2)',
             False, choices=SHAPES,
         ),
-        'a1': _d(1e-4, 1.0, 'ellipse: semi-axis along x [m], Eq. (3.10)'),
-        'a2': _d(1e-4, 1.0, 'ellipse: semi-axis along y [m], Eq. (3.10)'),
-        'radius': _d(1e-4, 1.0, 'circle: radius [m]'),
+        'a1': _d(1e-4, 1.0, 'ellipse: semi-axis along x [m], Eq. (3.10); elliptic_cylinder: '
+                 'semi-axis along major_axis [m]'),
+        'a2': _d(1e-4, 1.0, 'ellipse: semi-axis along y [m], Eq. (3.10); elliptic_cylinder: '
+                 'semi-axis along axis x major_axis [m]'),
+        'radius': _d(1e-4, 1.0, 'circle, sphere, cylinder: radius [m]'),
+        'axis': _direction('cylinder, elliptic_cylinder: direction of the axis [x, y, z]'),
+        'major_axis': _direction(
+            'elliptic_cylinder: direction of the semi-axis a1 [x, y, z], perpendicular to axis'
+        ),
         'points_file': Spec(
             'string',
             'outline: CSV of the outline points (header x,y) [m], counter-clockwise; a '
@@ -218,8 +249,9 @@ KEYS: dict[str, dict[str, Spec]] = {
             False, -2.0, 2.0,
         ),
         'centre': Spec(
-            'point', 'outline: shift of the points [x, y] [m]; optional, default [0, 0]', True,
-            -2.0, 2.0,
+            'point', 'outline: shift of the points [x, y] [m]; sphere, cylinder, '
+            'elliptic_cylinder: centre [x, y, z] (two components: z = 0) [m]; optional, '
+            'default the origin', True, -2.0, 2.0,
         ),
         'scale': _d(0.1, 10.0, 'outline: scale of the points about the origin [-]; optional, '
                     'default 1'),
@@ -231,7 +263,10 @@ KEYS: dict[str, dict[str, Spec]] = {
             'string', 'name of the surface it wraps over (one of surfaces)', False,
             nonempty=True,
         ),
-        'origin': Spec('point', 'origin O [x, y], fixed [m]', True, -2.0, 2.0),
+        'origin': Spec(
+            'point', 'origin O [x, y] or [x, y, z] (two components: z = 0), fixed [m]', True,
+            -2.0, 2.0,
+        ),
         'insertion_distance': _d(
             -0.5,
             2.0,
@@ -241,7 +276,12 @@ KEYS: dict[str, dict[str, Spec]] = {
         'insertion_offset': _d(
             -0.5,
             0.5,
-            'insertion I: offset across the humeral axis, positive toward +x at theta = 0 [m]',
+            'insertion I: offset across the humeral axis, along joint.reference x joint.axis '
+            '(+x at theta = 0 in a planar model) [m]',
+        ),
+        'insertion_axial': _d(
+            -0.5, 0.5, 'insertion I: offset along joint.axis [m]; optional, default 0',
+            default=0.0,
         ),
         'profile': Spec(
             'string', 'thickness profile; each has its own fields (README, Parameters)', False,
@@ -339,7 +379,12 @@ SHAPE_FIELDS = {
     'ellipse': ('a1', 'a2'),
     'circle': ('radius',),
     'outline': ('points_file', 'points', 'centre', 'scale', 'smoothing'),
+    'sphere': ('centre', 'radius'),
+    'cylinder': ('centre', 'axis', 'radius'),
+    'elliptic_cylinder': ('centre', 'axis', 'major_axis', 'a1', 'a2'),
 }
+#: The fields of a shape that may be left out (then the surface sits at the origin).
+OPTIONAL_SHAPE_FIELDS = ('centre',)
 PROFILE_FIELDS = {
     'deltoid_parabola': ('b0', 'bmax', 'nu'),
     'cone': ('b0', 'tan_alpha'),
@@ -359,6 +404,7 @@ MUSCLE_COMMON = (
     'origin',
     'insertion_distance',
     'insertion_offset',
+    'insertion_axial',
     'profile',
     'l0',
 ) + HILL_FIELDS + EMG_FIELDS

@@ -22,7 +22,9 @@ class ConfigError(ValueError):
 class Spec:
     """One parameter: its type, meaning, allowed values and whether it may change at runtime."""
 
-    kind: str  # 'double', 'bool', 'string', 'string_array', 'point' ([x, y]), 'double_array'
+    #: 'double', 'bool', 'string', 'string_array', 'point' ([x, y] or [x, y, z]), 'vector'
+    #: ([x, y, z]) or 'double_array'
+    kind: str
     description: str
     runtime: bool
     low: float = -math.inf
@@ -37,7 +39,7 @@ class Spec:
         """Describe the allowed values in words."""
         if self.choices:
             return 'one of ' + ', '.join(self.choices)
-        if self.kind in ('double', 'point', 'double_array'):
+        if self.kind in ('double', 'point', 'vector', 'double_array'):
             lo = '(' if self.low_open else '['
             return f'{lo}{self.low:g}, {self.high:g}]' + (' or NaN (off)' if self.nan_off else '')
         if self.kind == 'bool':
@@ -67,9 +69,12 @@ def coerce(where: str, spec: Spec, value):
         raise ConfigError(f'{where} has no value (it is required: {spec.description})')
     if spec.kind == 'double':
         return _check_number(where, spec, value)
-    if spec.kind == 'point':
-        if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') or len(value) != 2:
-            raise ConfigError(f'{where} must be a list [x, y] of numbers, got {value!r}')
+    if spec.kind in ('point', 'vector'):
+        sizes = (2, 3) if spec.kind == 'point' else (3,)
+        if (isinstance(value, (str, bytes)) or not hasattr(value, '__len__')
+                or len(value) not in sizes):
+            form = '[x, y] or [x, y, z]' if spec.kind == 'point' else '[x, y, z]'
+            raise ConfigError(f'{where} must be a list {form} of numbers, got {value!r}')
         return tuple(_check_number(f'{where}[{k}]', spec, v) for k, v in enumerate(value))
     if spec.kind == 'double_array':
         if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):

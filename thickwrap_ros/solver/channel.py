@@ -4,7 +4,8 @@ One muscle's per-sample pipeline: (t, theta, theta_dot, excitation) in, a ``Read
 ``MuscleChannel`` is what the node, ``sweep`` and the offline tools all call. It owns the
 state that a stream of samples carries from one sample to the next:
 
-- the :class:`~thickwrap_ros.solver.tracker.Tracker` (warm-started poses);
+- the :class:`~thickwrap_ros.solver.tracker.Tracker` (warm-started poses), or for a 3-D
+  model (``spatial.solve3d.Model3D``) the ``spatial.tracker3d.Tracker3D``;
 - the first-order activation state (``muscle.Activation``), or, sample by sample, an
   activation given with the sample (the EMG chain's, ``emg``), which it then follows;
 - the stamp and angle of the last accepted sample, for stamp order and the velocity
@@ -28,6 +29,8 @@ import math
 from . import stream
 from .muscle import Activation, HillParameters, muscle_force
 from .pose import Model, Pose
+from .spatial.solve3d import Model3D
+from .spatial.tracker3d import Tracker3D
 from .tracker import BAD_INPUT, OK, OUT_OF_RANGE, Sample, Tracker
 
 #: Default largest joint speed accepted [rad/s]; faster input is BAD_INPUT.
@@ -106,7 +109,8 @@ class MuscleChannel:
     ):
         if not (math.isfinite(max_joint_velocity) and max_joint_velocity > 0.0):
             raise ValueError(f'max_joint_velocity must be > 0, got {max_joint_velocity!r}')
-        self.tracker = Tracker(model, min_angle=min_angle, max_angle=max_angle)
+        kind = Tracker3D if isinstance(model, Model3D) else Tracker
+        self.tracker = kind(model, min_angle=min_angle, max_angle=max_angle)
         self.hill = hill
         self.max_joint_velocity = float(max_joint_velocity)
         self.activation = Activation(hill)

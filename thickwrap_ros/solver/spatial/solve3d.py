@@ -26,7 +26,9 @@ from . import constraints3d, wrap3d
 from .drive import JointDrive
 from .geometry import Chart, chart_for, end_frame, EXTRUDED
 from .surfaces import EllipticCylinder, Sphere, SurfaceError, unit
-from ..pose import damped_newton, follow_thickness, NEWTON_MAX_ITER, NEWTON_TOL, SolveError
+from ..pose import (
+    damped_newton, follow_thickness, NEWTON_MAX_ITER, NEWTON_TOL, SolveError, wrap_angle_of,
+)
 from ..surface import Ellipse, ellipse_frame, Frame
 from ..thickness import Profile
 
@@ -76,6 +78,36 @@ class Pose3:
     @property
     def sigma_b(self) -> float:
         return self.z[2]
+
+    @property
+    def s_oa(self) -> float:
+        """Return the arc length from O to A (a free strand: to its closest approach)."""
+        return self.z[0]
+
+    @property
+    def s_ab(self) -> float:
+        """Return the wrapped arc length from A to B (0 on a free strand)."""
+        return self.s_ob - self.s_oa
+
+    @property
+    def s_bi(self) -> float:
+        """Return the arc length from B to I."""
+        return self.length - self.s_ob
+
+    @property
+    def wrap_angle(self) -> float:
+        """
+        Return phi_B - phi_A: the turn of the surface normal from A to B in the chart's section.
+
+        The geodesic's normal is the cross-section's normal (a cylinder) or the great circle's
+        (a sphere), so this is ``solver.pose.wrap_angle_of`` on the chart's ellipse; 0 on a
+        free strand.
+        """
+        if not self.in_contact:
+            return 0.0
+        sa, sb = self.sigma_a, self.sigma_b
+        return wrap_angle_of(ellipse_frame(self.chart.section, sa),
+                             ellipse_frame(self.chart.section, sb), sa, sb)
 
     def length_rate(self, theta_dot: float) -> float:
         """dl/dt = (dl/dtheta) theta_dot."""
