@@ -372,7 +372,7 @@ class MuscleSpec:
 
     def model(self, integrator: str = 'auto'):
         """
-        Return the solver's model (surface, profile, drive) of this muscle.
+        Return the solver's description of this muscle: surface, profile and drive.
 
         A planar muscle: the planar ``Model``; a 3-D one: ``solver.spatial``'s ``Model3D``
         (its reference path; ``integrator`` is the planar solver's choice).
