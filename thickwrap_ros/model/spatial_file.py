@@ -17,7 +17,9 @@ A 3-D muscle is solved by ``solver.spatial`` (``Model3D``, ``Tracker3D``); a pla
 the planar solver, exactly as before. In a 3-D muscle an ellipse or a circle is the
 elliptic or circular cylinder of that cross-section along +z (sigma counter-clockwise about
 +z, as in the plane), an outline is refused (it has no 3-D form), and the strand wraps
-counter-clockwise about -axis (+z for the planar axis: the planar solver's sense).
+counter-clockwise about -axis (+z for the planar axis: the planar solver's sense) on a
+cylinder, and the shorter way round, in the plane of O, I and the centre, on a sphere
+(``solver.spatial.geometry.chart_for``).
 
 Every bad value is a ``ConfigError`` naming the parameter: a zero direction, a reference
 or major axis not perpendicular to the axis, an end inside the surface. A direction whose
@@ -136,9 +138,10 @@ def drive(m) -> JointDrive:
 
 def model(m, profile) -> Model3D:
     """Return the 3-D solver's model of a ``MuscleSpec`` with the given ``Profile``."""
+    surf = surface(m.surface)
+    wrap = None if isinstance(surf, Sphere) else -np.asarray(m.joint.axis, float)
     try:
-        return Model3D(surface(m.surface), profile, drive(m),
-                       wrap_axis=-np.asarray(m.joint.axis, float))
+        return Model3D(surf, profile, drive(m), wrap_axis=wrap)
     except SurfaceError as exc:
         raise ConfigError(f'{m.name}: {exc}') from None
 
