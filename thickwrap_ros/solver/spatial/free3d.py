@@ -14,7 +14,8 @@ r(s) - b(s) e_perp(s) and the gap is its smallest signed distance from the surfa
 The wrapped solution continues analytically past lift-off with sigma_B < sigma_A; at the
 transition the wrapped segment has zero length, O, A = B and I are collinear and the inner
 boundary touches the surface (gap 0), so length, arm and rate are continuous across it.
-Touchdown starts the wrapped solve at the touching point (``touch_guess``).
+Touchdown starts the wrapped solve at the touching point (``touch_guess``), and so does a
+cold solve whose start from the thin string fails while the straight strand cuts in.
 """
 
 from __future__ import annotations
@@ -142,10 +143,33 @@ def solve(model: Model3D, theta: float, guess: Pose3 | None = None) -> Pose3:
     free, g = straight(model, theta)
     if g >= -tol:
         return free
+    touched = _from_touch(model, theta, free)
+    if touched is not None:
+        return touched
     if pose is None:
         raise SolveError(f'the strand cuts into the surface (gap {g:.3g}) and the wrapped '
                          f'solve failed: {wrapped_error}')
     raise SolveError('wrapped solution has a negative arc but the straight strand cuts in')
+
+
+def _from_touch(model: Model3D, theta: float, free: Pose3) -> Pose3 | None:
+    """
+    Return the wrapped pose solved from the straight strand's touching point, or None.
+
+    Near lift-off the thin string clears the surface while the thick strand still wraps it,
+    so the cold start's continuation from the thin string can fail; the zero-length wrap at
+    the straight strand's closest approach (``touch_guess``, the tracker's touchdown start)
+    is then the nearer start.
+    """
+    try:
+        z, ev, its = model.newton(free.chart, np.array(free.z), theta)
+        pose = model.pose(theta, z, ev, its)
+    except SolveError:
+        return None
+    if pose.sigma_b < pose.sigma_a:
+        return None
+    check_strain(model, pose.strain)
+    return pose
 
 
 def locate_transition(model: Model3D, t0: float, t1: float) -> float:
