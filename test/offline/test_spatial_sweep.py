@@ -55,7 +55,7 @@ def test_a_cold_solve_near_lift_off_equals_the_tracked_pose(deltoid_3d):
     """At 120 deg the thin string clears the head: the cold solve starts from the touch."""
     theta = math.radians(120.0)
     cold = free3d.solve(deltoid_3d.model(), theta)
-    tracked = [r for r in sweep_records(deltoid_3d, 0.0, 120.0, 25)][-1]
+    tracked = sweep_records(deltoid_3d, 0.0, 120.0, 25)[-1]
     assert cold.in_contact
     assert cold.length == pytest.approx(tracked['length'], rel=1e-10)
     assert cold.moment_arm == pytest.approx(tracked['moment_arm'], rel=1e-8)
@@ -113,7 +113,7 @@ def test_moment_arms_3d_figure(save_figure):
     ax0.legend(fontsize=8, loc='lower center')
     ax1.plot(mobl5[:, 0], 1e3 * mobl5[:, 2], 'k-', lw=1, label='MoBL DELT2 path length')
     ax1.plot(degs, 1e3 * (c3['length'] + RIGID_SEGMENTS), 'C0-', lw=2,
-             label='3-D preset + 98.4 mm of MoBL\'s rigid segments')
+             label="3-D preset + 98.4 mm of MoBL's rigid segments")
     ax1.plot(degs, 1e3 * c2['length'], 'C3-', lw=2, label='planar preset')
     ax1.set_xlabel('shoulder_elv theta [deg]')
     ax1.set_ylabel('length [mm]')
