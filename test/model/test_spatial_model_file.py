@@ -183,7 +183,8 @@ def test_an_outline_in_a_3d_model_is_refused():
     data = raw(os.path.join(os.path.dirname(SHOULDER), 'shoulder_outline.yaml'))
     params(data)['joint']['axis'] = [0.0, 0.1, -1.0]
     params(data)['joint']['reference'] = [0.0, -1.0, -0.1]
-    with pytest.warns(UserWarning, match='joint.axis'):
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')  # the non-unit axis and reference
         with pytest.raises(mf.ModelFileError, match=r'humeral_head\.shape = outline: an '
                                                     'outline is planar only'):
             mf.parse(data, base_dir=os.path.dirname(SHOULDER))

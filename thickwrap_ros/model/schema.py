@@ -202,8 +202,8 @@ KEYS: dict[str, dict[str, Spec]] = {
             'components: z = 0) [m]', True, -2.0, 2.0
         ),
         'axis': _direction(
-            'joint axis [x, y, z]: theta turns the humerus about it by the right-hand rule '
-            '(issue 26); optional, default [0, 0, -1] (the planar model: toward -x)',
+            'joint axis [x, y, z]: theta turns the humerus about it by the right-hand rule; '
+            'optional, default [0, 0, -1] (the planar model: toward -x)',
             default=PLANAR_AXIS,
         ),
         'reference': _direction(
