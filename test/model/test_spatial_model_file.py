@@ -190,6 +190,15 @@ def test_an_outline_in_a_3d_model_is_refused():
             mf.parse(data, base_dir=os.path.dirname(SHOULDER))
 
 
+def test_an_outline_shift_has_no_z():
+    data = raw(os.path.join(os.path.dirname(SHOULDER), 'shoulder_outline.yaml'))
+    params(data)['humeral_head']['centre'] = [0.0, 0.0, 0.001]
+    with pytest.raises(mf.ModelFileError, match=r'humeral_head\.centre .* an outline is planar'):
+        mf.parse(data, base_dir=os.path.dirname(SHOULDER))
+    params(data)['humeral_head']['centre'] = [0.0, 0.0, 0.0]
+    assert mf.parse(data, base_dir=os.path.dirname(SHOULDER)).surfaces[0].centre == (0.0, 0.0)
+
+
 def test_a_3d_end_inside_a_planar_path_is_still_named():
     """A planar muscle keeps its own refusals (the planar check)."""
     refused(lambda p: p['middle_deltoid'].update(origin=[0.0, 0.0]),

@@ -585,6 +585,11 @@ def _outline_surface(name: str, block: dict, base_dir: str | None) -> SurfaceSpe
             f'{name}.points (a flat list [x0, y0, x1, y1, ...])'
         )
     key = 'points_file' if 'points_file' in v else 'points'
+    if 'centre' in v:
+        v['centre'] = spatial_file.stored_point(v['centre'])
+        if len(v['centre']) != 2:
+            raise ModelFileError(f'{name}.centre {list(v["centre"])}: an outline is planar, '
+                                 'its shift has no z')
     path = ''
     if key == 'points_file':
         path = v['points_file']
