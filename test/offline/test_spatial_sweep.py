@@ -140,3 +140,12 @@ def test_moment_arms_3d_figure(save_figure):
 
 #: MoBL's DELT2 segments P1-default and P3-P4, rigid in their bodies (config/shoulder_3d.yaml).
 RIGID_SEGMENTS = 0.098408
+
+
+def test_process_refuses_a_3d_model_file_by_its_muscle():
+    from thickwrap_ros.model.spec import ConfigError
+    from thickwrap_ros.offline import process
+
+    with pytest.raises(ConfigError, match='middle_deltoid: a 3-D muscle.*sweep solves 3-D'):
+        process.settings(SHOULDER_3D)
+    assert process.settings(default_config_path('shoulder.yaml')).muscles  # planar: taken

@@ -1,5 +1,5 @@
 """
-The 3-D model file (issue 26, item 1): which muscles are 3-D, and their surfaces and joints.
+The 3-D model file: which muscles are 3-D, and their surfaces and joints.
 
 The keys (``schema.KEYS``): ``joint.axis`` (theta turns the humerus about it by the
 right-hand rule) and ``joint.reference`` (perpendicular to the axis: the humerus' direction
@@ -20,6 +20,9 @@ elliptic or circular cylinder of that cross-section along +z (sigma counter-cloc
 counter-clockwise about -axis (+z for the planar axis: the planar solver's sense) on a
 cylinder, and the shorter way round, in the plane of O, I and the centre, on a sphere
 (``solver.spatial.geometry.chart_for``).
+
+``sweep`` solves 3-D muscles; the node, ``process`` and ``fit`` take planar models only
+(``require_planar`` refuses the others by name).
 
 Every bad value is a ``ConfigError`` naming the parameter: a zero direction, a reference
 or major axis not perpendicular to the axis, an end inside the surface. A direction whose
@@ -166,3 +169,12 @@ def check_geometry(m, angles) -> None:
                 f'{m.insertion_offset} and {n}.insertion_axial = {m.insertion_axial} puts the '
                 f'insertion inside the surface {s!r} at theta = {th:.3f} rad'
             )
+
+
+def require_planar(muscles, tool: str) -> None:
+    """Refuse 3-D muscles (a ``ConfigError`` naming them) where ``tool`` takes planar ones only."""
+    spatial = [m.name for m in muscles if m.spatial]
+    if spatial:
+        raise ConfigError(
+            f'{", ".join(spatial)}: a 3-D muscle (a 3-D surface, joint axis or point); {tool} '
+            'takes planar model files only: python -m thickwrap_ros sweep solves 3-D ones')

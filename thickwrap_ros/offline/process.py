@@ -27,7 +27,7 @@ import numpy as np
 from . import bag
 from .figures import figures
 from .summary import summary
-from ..model import emg_input
+from ..model import emg_input, spatial_file
 from ..model.model_file import MuscleSpec
 from ..model.presets import default_config_path, load_model, load_parameters, node_setting
 from ..model.spec import ConfigError
@@ -64,6 +64,7 @@ def settings(config: str | None = None) -> Settings:
                            node_setting(params, 'emg_convention'),
                            node_setting(params, 'emg_rate_hz'))
     mf = load_model(path)
+    spatial_file.require_planar(mf.muscles, 'process')
     return Settings(mf.muscles, joint_name=mf.joint.name, config_path=path, emg=source, **vals)
 
 

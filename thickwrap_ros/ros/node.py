@@ -54,7 +54,7 @@ from visualization_msgs.msg import MarkerArray
 
 from . import conversion, init as ros_init, parameters
 from .sample_reader import SampleReader
-from ..model import emg_input, joint_input, model_file, schema
+from ..model import emg_input, joint_input, model_file, schema, spatial_file
 from ..model.input_counts import ExcitationCounts, InputCounts
 from ..model.model_file import check_solvable, ModelFile, MuscleSpec
 from ..model.presets import config_directory, default_config_path, load_parameters
@@ -123,6 +123,7 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
         self.integrator = p['integrator']
         self.max_sample_age = p['max_sample_age']
         self.model = self._declare_model(defaults)
+        spatial_file.require_planar(self.model.muscles, NODE_NAME)
         self.muscles: dict[str, MuscleIO] = {
             m.name: MuscleIO(self, m, self._channel(m)) for m in self.model.muscles
         }
@@ -378,15 +379,19 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
     def _checked(self, params) -> dict:
         node, upd = {}, {}
         current = model_file.flat(self.model)
+        # a model key may be missing from ``current``: an optional one at its default
+        # (joint.axis of a planar model)
+        blocks = {'joint', *(s.name for s in self.model.surfaces), *self.model.muscle_names}
         for prm in params:
             if prm.name in NODE_PARAMS:
                 node[prm.name] = coerce(prm.name, NODE_PARAMS[prm.name], prm.value)
-            elif prm.name in current:
+            elif prm.name in current or prm.name.partition('.')[0] in blocks:
                 upd[prm.name] = prm.value
         mf = self.model
         if upd:
             try:
                 mf = model_file.from_flat({**current, **upd}, config_directory())
+                spatial_file.require_planar(mf.muscles, NODE_NAME)
                 for m in mf.muscles:
                     if _geometry(m) != _geometry(self.model.muscle(m.name)):
                         check_solvable(m, self.integrator)
