@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
+import operator
 import struct
 from typing import NamedTuple
 
@@ -150,14 +151,16 @@ class StateBytes:
         self._body, self._message_at = _fields_struct(
             (f.kind for f in FIELDS[:-1]), 8 + len(self._strings)
         )
-        self._readers = tuple(f.reading for f in FIELDS[:-1])
+        self._values = operator.attrgetter(*(f.reading for f in FIELDS[:-1]))
+        self._no_message = cdr_string('', self._message_at)  # an OK sample's
 
     def pack(self, reading: Reading, stamp) -> bytes:
         """Return the serialized MuscleState of ``reading`` at ``stamp`` (sec, nanosec)."""
+        message = reading.message
         return b''.join((
             CDR_LE, _STAMP.pack(stamp.sec, stamp.nanosec), self._strings,
-            self._body.pack(*[getattr(reading, a) for a in self._readers]),
-            cdr_string(reading.message, self._message_at),
+            self._body.pack(*self._values(reading)),
+            cdr_string(message, self._message_at) if message else self._no_message,
         ))
 
 

@@ -754,6 +754,10 @@ def spin_until_signal(node: Node) -> None:
         node.destroy_guard_condition(wake)
 
 
+#: Longest hold of the interpreter lock by one thread while another waits for it [s].
+GIL_SWITCH_S = 0.0005
+
+
 def main(args=None) -> int:
     ros_init.init(args)
     node = None
@@ -763,6 +767,10 @@ def main(args=None) -> int:
         # Everything allocated at start-up (numba, rclpy, rerun) is long-lived: keep it out of
         # the collector's full passes, which otherwise stall a 1 kHz stream for tens of ms.
         gc.freeze()
+        # The reader thread waits for the interpreter lock while another thread holds it
+        # (the Rerun flusher packs a quarter second of rows at a time): hand it over after
+        # GIL_SWITCH_S instead of Python's default 5 ms, a sample period at 200 Hz.
+        sys.setswitchinterval(GIL_SWITCH_S)
         node.reader.start()
         spin_until_signal(node)
     except ConfigError as exc:
