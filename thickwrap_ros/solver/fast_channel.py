@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 
-from . import jit, tracker as tracker_mod
+from . import jit, tracker as tracker_mod, wrap
 from .channel import MuscleChannel, Reading, Status
 from .fields import NUMERIC, NUMERIC_READING, Out
 from .pose import Pose
@@ -161,7 +161,8 @@ class FastChannel:
 
     def warm_up(self) -> str | None:
         """
-        Compile the loop (a sample marked unusable: nothing is answered or changed).
+        Compile the loop (a sample marked unusable: nothing is answered or changed), and
+        the contour's (``wrap.compile_points``).
 
         Return None, or why the compiled loop cannot be built; then this and every later
         FastChannel of the process answer through the channel (numba can fail to write
@@ -173,6 +174,9 @@ class FastChannel:
             try:
                 answer(self._t, self._theta, self._theta_dot, self._u, self._a, self._usable,
                        0, self._state.copy(), self._out, self._poses, *self._consts)
+                model = self.model
+                wrap.compile_points(model.surface, model.profile, wrap.choose(
+                    model.integrator, model.surface))
             except Exception as exc:  # noqa: BLE001 - numba's compile and cache errors
                 COMPILE_ERROR = f'{type(exc).__name__}: {exc}'
                 self._fast = False

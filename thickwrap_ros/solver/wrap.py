@@ -231,6 +231,12 @@ def wrapped_contour(surface: Surface, profile: Profile, sigma_a: float, sigma_b:
     return out
 
 
+def compile_points(surface: Surface, profile: Profile, method: str) -> None:
+    """Compile ``points_along`` ahead of a first contour: one point, nothing integrated."""
+    points_along(surface.kernel_args, profile.kernel_args, SETTINGS[method], np.zeros(1), 0.0,
+                 0.0, 1, np.zeros((4, 1, 2)))
+
+
 @jit
 def points_along(surf, prof, fixed, sig, s_oa, eps, steps, out):
     """
