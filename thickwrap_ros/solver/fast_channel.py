@@ -161,8 +161,9 @@ class FastChannel:
 
     def warm_up(self) -> str | None:
         """
-        Compile the loop (a sample marked unusable: nothing is answered or changed), and
-        the contour's (``wrap.compile_points``).
+        Compile the loop and the contour's kernel (``wrap.compile_points``).
+
+        The loop is called with a sample marked unusable: nothing is answered or changed.
 
         Return None, or why the compiled loop cannot be built; then this and every later
         FastChannel of the process answer through the channel (numba can fail to write
