@@ -149,3 +149,11 @@ def test_process_refuses_a_3d_model_file_by_its_muscle():
     with pytest.raises(ConfigError, match='middle_deltoid: a 3-D muscle.*sweep solves 3-D'):
         process.settings(SHOULDER_3D)
     assert process.settings(default_config_path('shoulder.yaml')).muscles  # planar: taken
+
+
+def test_fit_refuses_a_3d_model_file_by_its_muscle():
+    from thickwrap_ros.calibration.problem import fit_model
+    from thickwrap_ros.model.spec import ConfigError
+
+    with pytest.raises(ConfigError, match='middle_deltoid: a 3-D muscle.*fit takes planar'):
+        fit_model(load_model(SHOULDER_3D), {'middle_deltoid': None}, ['middle_deltoid.l0'])

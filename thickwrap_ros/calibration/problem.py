@@ -27,7 +27,7 @@ from scipy.optimize import least_squares
 
 from .priors import Bound, bounds_for, GEOMETRY_KEYS
 from .targets import Target
-from ..model import model_file as mf
+from ..model import model_file as mf, spatial_file
 from ..solver.pose import SolveError
 from ..solver.tracker import Tracker
 
@@ -336,6 +336,7 @@ def fit_model(
     pulled by every muscle that uses it, with 1 mm of arm and 2 mm of length weighing
     the same whichever muscle they belong to.
     """
+    spatial_file.require_planar(model.muscles, 'fit')
     names = tuple(targets)
     rest = {n: None if t.length is None else float(t.length[0]) for n, t in targets.items()}
     prob = Problem.make(model, names, free, rest, overrides)
