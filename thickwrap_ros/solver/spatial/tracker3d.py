@@ -9,6 +9,11 @@ Lift-off is the wrapped solution reaching sigma_B < sigma_A, touchdown the free 
 falling below zero (``free3d``); both are located by root finding. The loop and its
 statuses are ``solver.tracker.Tracker``'s (``try_update`` never raises); this module gives
 its 3-D hooks.
+
+With ``integrator='fast'`` the warm step of a wrapped pose is the compiled one
+(``kernels.warm``, through ``fast3d``), and ``run`` answers a stream of angles in the compiled
+loop (``kernels.track``); cold starts, lift-off, touchdown, free strands and failed steps
+take the reference path either way.
 """
 
 from __future__ import annotations
@@ -17,18 +22,36 @@ import math
 
 import numpy as np
 
-from . import free3d
+from . import fast3d, free3d
 from .solve3d import Model3D, OutOfRange3, Pose3
 from .surfaces import SurfaceError
 from ..pose import SolveError
 from ..tracker import BAD_INPUT, OK, OUT_OF_RANGE, SOLVER_FAILED  # noqa: F401 - re-exported
 from ..tracker import Sample, Tracker, WARM_MAX_ITER
 
+#: The warm step's integrators: scipy's DOP853 on the reference path, or compiled.
+REFERENCE, FAST = 'reference', 'fast'
+INTEGRATORS = (REFERENCE, FAST)
+
 
 class Tracker3D(Tracker):
     """Warm-started solves over a stream of joint angles (the loop of ``solver.tracker``)."""
 
     out_of_range = (OutOfRange3, SurfaceError)  # SurfaceError: e.g. O, I, centre collinear
+
+    def __init__(self, model, *args, integrator: str = REFERENCE, **kwargs):
+        super().__init__(model, *args, **kwargs)
+        if integrator not in INTEGRATORS:
+            raise ValueError(f'unknown integrator {integrator!r}; use one of {INTEGRATORS}')
+        self.integrator = integrator
+        #: the compiled functions' bundles of the model (``fast3d.args``), on 'fast'
+        self.bundles = fast3d.args(model, WARM_MAX_ITER) if integrator == FAST else None
+
+    def run(self, theta) -> fast3d.Run:
+        """Answer every angle of ``theta`` in turn (``fast3d.run``: compiled on 'fast')."""
+        if self.integrator == FAST:
+            return fast3d.run(self, theta)
+        return fast3d.run_reference(self, theta)
 
     @staticmethod
     def _check_model(model) -> None:
@@ -44,10 +67,17 @@ class Tracker3D(Tracker):
                 return free
             z, ev, its = model.newton(free.chart, np.array(free.z), theta,
                                       max_iter=WARM_MAX_ITER)
+        elif self.integrator == FAST:
+            return self._checked(theta, fast3d.warm_pose(model, self.bundles, theta, last))
         else:
             z0 = np.array(last.z) + (theta - last.theta) * np.array(last.dz_dtheta)
             z, ev, its = model.newton(last.chart, z0, theta, max_iter=WARM_MAX_ITER)
-        pose = model.pose(theta, z, ev, its)
+        return self._checked(theta, model.pose(theta, z, ev, its))
+
+    def _checked(self, theta: float, pose: Pose3) -> Pose3:
+        """Return the wrapped ``pose``, or the free strand where its arc turned negative."""
+        model = self.model
+        tol = free3d.GAP_TOL * model.profile.l0
         if pose.sigma_b < pose.sigma_a:
             free, g = free3d.straight(model, theta)
             if g >= -tol:
