@@ -14,7 +14,7 @@ abduction cycle through the compiled per-sample call and the compiled trajectory
 (lift-off and touchdown included), on each compiled integrator, the characteristic curves
 are swept, a short record of raw EMG goes through the live EMG chain and the neural
 activation, and the 3-D solver's compiled path runs over a sphere and a cylinder
-(``solver.spatial.fast3d.warm_up``). Afterwards
+(``solver.spatial.tracker3d.warm_up``). Afterwards
 every kernel of ``solver.jit.KERNELS`` must be in the cache; one that is not is an error
 (a kernel the warm-up misses would be compiled on a user's first sample).
 
@@ -31,7 +31,7 @@ import time
 import numpy as np
 
 from ..solver import emg, jit, kernels
-from ..solver.spatial import fast3d
+from ..solver.spatial import tracker3d
 
 #: The presets whose muscles the warm-up runs (config/).
 PRESETS = ('shoulder.yaml', 'deltoid.yaml', 'shoulder_outline.yaml')
@@ -69,7 +69,7 @@ def warm_up(config_dir: str) -> int:
             characteristic_curves(cfg, n=25)
             count += 1
     emg.warm_up()  # the EMG chain and the neural activation
-    fast3d.warm_up()  # the 3-D solver's compiled path (sphere, cylinder)
+    tracker3d.warm_up()  # the 3-D solver's compiled path (sphere, cylinder)
     return count
 
 

@@ -24,6 +24,7 @@ from .geometry import Chart
 from .solve3d import Model3D, Pose3
 from ..fast import NewtonSettings
 from ..pose import MIN_DAMPING, SolveError
+from ..tracker import RESIDUAL_LIMIT
 from ..wrap import FIXED_SETTINGS, MAX_WRAP_SIGMA
 
 #: The fixed-step settings (``kernel.FixedStep``) of the compiled inner integration.
@@ -127,8 +128,6 @@ class Run(NamedTuple):
 
 def limits_of(tracker) -> tuple:
     """Return ``kernels.track``'s limits for a tracker (``solver.tracker``'s)."""
-    from ..tracker import RESIDUAL_LIMIT
-
     lo, hi = tracker.model.profile.strain_range()
     return (float(tracker.max_jump), float(lo), float(hi),
             RESIDUAL_LIMIT * tracker.model.profile.l0)
@@ -193,29 +192,3 @@ def run(tracker, theta) -> Run:
         k += 1
     return _result(rows, status, compiled)
 
-
-def warm_up() -> None:
-    """
-    Run every compiled function of the 3-D path once (compiles them with numba).
-
-    A strand over a sphere and over an oblique circular cylinder, each across its lift-off,
-    through the per-sample warm step and the compiled loop (``tools.compile``).
-    """
-    from .drive import JointDrive
-    from .surfaces import Cylinder, Sphere
-    from .tracker3d import Tracker3D
-    from ..thickness import curved_parabola
-
-    axis = np.array([0.15, 0.1, -1.0]) / math.sqrt(1.0325)
-    ref = np.array([0.0, -1.0, 0.0]) + 0.0984135662610246 * axis  # made perpendicular to it
-    drive = JointDrive([0.02, 0.045, 0.012], [-0.015, 0.0, -0.004], axis, 0.11, 0.005, 0.01,
-                       ref / np.linalg.norm(ref))
-    prof = curved_parabola(0.006, 0.65, 0.16, 0.3)
-    theta = np.arange(-0.2, 2.0, 0.05)
-    for surface, hint in ((Sphere([0.0, 0.0, 0.003], 0.03), None),
-                          (Cylinder([0.0, 0.0, 0.0], [0.0, 0.6, 0.8], 0.03), [0.0, 0.0, 1.0])):
-        model = Model3D(surface, prof, drive, wrap_axis=hint)
-        tracker = Tracker3D(model, integrator='fast')
-        for th in theta[:3]:
-            tracker.try_update(th)
-        tracker.run(theta[3:])

@@ -115,3 +115,29 @@ class Tracker3D(Tracker):
         p = smp.pose
         return (p.length, smp.length_rate, smp.moment_arm, smp.line_of_action_moment_arm,
                 p.strain, p.residual)
+
+
+def warm_up() -> None:
+    """
+    Run every compiled function of the 3-D path once (compiles them with numba).
+
+    A strand over a sphere and over an oblique circular cylinder, each across its lift-off,
+    through the per-sample warm step and the compiled loop (``tools.compile``).
+    """
+    from .drive import JointDrive
+    from .surfaces import Cylinder, Sphere
+    from ..thickness import curved_parabola
+
+    axis = np.array([0.15, 0.1, -1.0]) / math.sqrt(1.0325)
+    ref = np.array([0.0, -1.0, 0.0]) + 0.0984135662610246 * axis  # made perpendicular to it
+    drive = JointDrive([0.02, 0.045, 0.012], [-0.015, 0.0, -0.004], axis, 0.11, 0.005, 0.01,
+                       ref / np.linalg.norm(ref))
+    prof = curved_parabola(0.006, 0.65, 0.16, 0.3)
+    theta = np.arange(-0.2, 2.0, 0.05)
+    for surface, hint in ((Sphere([0.0, 0.0, 0.003], 0.03), None),
+                          (Cylinder([0.0, 0.0, 0.0], [0.0, 0.6, 0.8], 0.03), [0.0, 0.0, 1.0])):
+        model = Model3D(surface, prof, drive, wrap_axis=hint)
+        tracker = Tracker3D(model, integrator='fast')
+        for th in theta[:3]:
+            tracker.try_update(th)
+        tracker.run(theta[3:])
