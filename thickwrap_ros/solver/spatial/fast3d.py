@@ -191,4 +191,3 @@ def run(tracker, theta) -> Run:
         status[k] = _answer(tracker, theta[k], rows, k)
         k += 1
     return _result(rows, status, compiled)
-
