@@ -195,6 +195,6 @@ def test_the_warm_step_reports_a_failure_by_its_status():
     row = np.empty(kernels.Row.SIZE)
     status, _ = kernels.warm(pose.chart.kernel_args, tr.bundles.prof, tr.bundles.fixed,
                              tr.bundles.drive, tr.bundles.settings, math.nan, pose.theta,
-                             np.array(pose.z), np.array(pose.dz_dtheta),
-                             np.empty((2, 4, 5, 3)), row)
+                             np.array(pose.z), np.array(pose.dz_dtheta), False, 0.0,
+                             np.zeros(6), np.zeros(6), np.empty((2, 4, 5, 3)), row)
     assert status != kernels.OK and row[kernels.Row.STATUS] == status

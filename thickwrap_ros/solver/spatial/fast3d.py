@@ -87,26 +87,35 @@ def pose_of(model: Model3D, chart: Chart, theta: float, row: np.ndarray) -> Pose
     )
 
 
-def warm_pose(model: Model3D, bundles: Args, theta: float, last: Pose3) -> Pose3:
+def warm_pose(model: Model3D, bundles: Args, theta: float, last: Pose3,
+              previous: tuple | None = None) -> Pose3:
     """
     Return the compiled warm step's pose at theta from the wrapped pose ``last``.
 
-    SolveError when the step fails (the reference path then solves cold).
+    ``previous``: (theta, z, dz/dtheta) of the wrapped pose before it, or None
+    (``kernels.warm``). SolveError when the step fails (the reference path then solves cold).
     """
     row = np.empty(kernels.Row.SIZE)
+    have0 = previous is not None
+    th0, z0, dz0 = previous if have0 else (0.0, np.zeros(6), np.zeros(6))
     status, _ = kernels.warm(
         last.chart.kernel_args, bundles.prof, bundles.fixed, bundles.drive, bundles.settings,
-        float(theta), float(last.theta), np.array(last.z), np.array(last.dz_dtheta),
-        np.empty((2, 4, 5, 3)), row)
+        float(theta), float(last.theta), np.array(last.z), np.array(last.dz_dtheta), have0,
+        float(th0), np.array(z0, float), np.array(dz0, float), np.empty((2, 4, 5, 3)), row)
     if status != kernels.OK:
         raise SolveError(f'{MESSAGES.get(status, "compiled step failed")} (status {status})')
     return pose_of(model, last.chart, theta, row)
 
 
-def state_of(pose: Pose3) -> np.ndarray:
-    """Return the loop's state (``kernels.Track``) of a wrapped pose."""
+def state_of(pose: Pose3, previous: tuple | None = None) -> np.ndarray:
+    """Return the loop's state (``kernels.Track``) of a wrapped pose and the one before."""
     T = kernels.Track
-    state = np.empty(T.SIZE)
+    state = np.zeros(T.SIZE)
+    if previous is not None:
+        state[T.HAVE_PREVIOUS] = 1.0
+        state[T.PREVIOUS_THETA] = previous[0]
+        state[T.PREVIOUS_Z:T.PREVIOUS_Z + 6] = previous[1]
+        state[T.PREVIOUS_DZ:T.PREVIOUS_DZ + 6] = previous[2]
     state[T.THETA] = pose.theta
     state[T.Z:T.Z + 6] = pose.z
     state[T.DZ:T.DZ + 6] = pose.dz_dtheta
@@ -178,13 +187,17 @@ def run(tracker, theta) -> Run:
         if last is not None and last.in_contact and tracker.min_angle <= theta[k] <= \
                 tracker.max_angle:
             chart = last.chart
+            state = state_of(last, tracker.previous)
             stop = int(kernels.track(chart.kernel_args, bundles.prof, bundles.fixed,
-                                     bundles.drive, bundles.settings, limits, theta, k,
-                                     state_of(last), rows))
+                                     bundles.drive, bundles.settings, limits, theta, k, state,
+                                     rows))
             if stop > k:
                 compiled += stop - k
                 tracker.warm_solves += stop - k
-                tracker.previous = None
+                T = kernels.Track
+                tracker.previous = (float(state[T.PREVIOUS_THETA]),
+                                    state[T.PREVIOUS_Z:T.PREVIOUS_Z + 6].copy(),
+                                    state[T.PREVIOUS_DZ:T.PREVIOUS_DZ + 6].copy())
                 tracker.last = pose_of(model, chart, theta[stop - 1], rows[stop - 1])
                 k = stop
                 continue

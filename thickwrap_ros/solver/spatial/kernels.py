@@ -35,8 +35,10 @@ import numpy as np
 
 from ..jit import jit, jit_inline
 from ..kernel import FixedStep, solve_small
-from ..surface import ellipse_frame, Frame
-from ..thickness import profile_point, ProfileArgs, ProfilePoint
+from ..lean import _rotations
+from ..surface import ellipse_curvature, ellipse_frame, Frame
+from ..thickness import point_at_strain, profile_point, ProfileArgs, ProfilePoint, strain_constants
+from ..warm import ONE_STEP_TOL, regular
 
 #: Chart kinds (``geometry.EXTRUDED``, ``geometry.SPHERE``).
 EXTRUDED, SPHERE = 0, 1
@@ -152,34 +154,54 @@ def turned(chart, q1, q2):
 
 
 # ---------------------------------------------------------------- inner integration
-@jit
-def section_rates(section, sigma, point, T):
+@jit_inline
+def rates_of(speed, k, point, T):
     """
-    (f, f_s, f_e, f_T, |x'|, 1 + b a_s) at sigma of the cross-section (``geometry.rates``).
+    (f, f_s, f_e, f_T, |x'|, 1 + b a_s) from |x'| and the curvature k = 1/rho (``geometry.rates``).
 
     f = |x'| cos(alpha) sqrt(mu^2 + T^2)/(1 + b alpha_s), mu = 1 + k b/cos(alpha), with
     its partial derivatives at fixed (sigma, T) or (sigma, s, eps) (``wrap3d``).
     """
-    fr = Frame(*ellipse_frame(section, sigma))
     p = ProfilePoint(*point)
-    k = 1.0 / fr.rho
     ca, sa = p.cos_a, p.sin_a
-    r = p.b / ca
+    ica = 1.0 / ca
+    r = p.b * ica
     mu = 1.0 + r * k
     d = math.sqrt(mu * mu + T * T)
-    den = 1.0 + p.b * p.a_s
-    f = fr.speed * ca * d / den
+    iden = 1.0 / (1.0 + p.b * p.a_s)
+    f = speed * ca * d * iden
+    mkd = mu * k / d
     # s: (b_s, a_s, a_ss) = (tan_a, a_s, a_ss); eps: (b_e, a_e, a_se)
-    ca_x = -sa * p.a_s
-    d_x = mu * k * ((p.tan_a + r * sa * p.a_s) / ca) / d
+    d_x = mkd * (p.tan_a + r * sa * p.a_s) * ica
     den_x = p.tan_a * p.a_s + p.b * p.a_ss
-    f_s = fr.speed * (ca_x * d + ca * d_x - ca * d * den_x / den) / den
-    ca_x = -sa * p.a_e
-    d_x = mu * k * ((p.b_e + r * sa * p.a_e) / ca) / d
+    f_s = speed * (-sa * p.a_s * d + ca * d_x - ca * d * den_x * iden) * iden
+    d_x = mkd * (p.b_e + r * sa * p.a_e) * ica
     den_x = p.b_e * p.a_s + p.b * p.a_se
-    f_e = fr.speed * (ca_x * d + ca * d_x - ca * d * den_x / den) / den
-    f_T = fr.speed * ca * T / (d * den)
-    return f, f_s, f_e, f_T, fr.speed, den
+    f_e = speed * (-sa * p.a_e * d + ca * d_x - ca * d * den_x * iden) * iden
+    f_T = speed * ca * T * iden / d
+    return f, f_s, f_e, f_T, speed, 1.0 + p.b * p.a_s
+
+
+@jit
+def section_rates(section, sigma, point, T):
+    """``rates_of`` at sigma of the cross-section ellipse ``section`` (Eq. 3.10, 3.24)."""
+    fr = Frame(*ellipse_frame(section, sigma))
+    return rates_of(fr.speed, 1.0 / fr.rho, point, T)
+
+
+@jit_inline
+def _stage_rates(section, c, sn, pc, s, T):
+    """
+    ``rates_of`` at a stage: cos and sin of its sigma given, the profile by its strain's constants.
+
+    On a circle (a1 = a2 = R: the sphere, the circular cylinder) |x'| = R and k = 1/R without
+    the trigonometry; on an ellipse |x'| and rho from cos and sin (``ellipse_curvature``,
+    Eq. 3.24).
+    """
+    if section[0] == section[1]:
+        return rates_of(section[0], 1.0 / section[0], point_at_strain(pc, s), T)
+    lam, rho, _, _ = ellipse_curvature(section, c, sn)
+    return rates_of(lam, 1.0 / rho, point_at_strain(pc, s), T)
 
 
 @jit
@@ -190,11 +212,13 @@ def wrap(section, prof, fixed, sigma_a, sigma_b, s_oa, eps, T):
     y = (s, kappa_eps, pull, kappa_T, l), y(sigma_A) = (s_OA, 0, 1, 0, 0):
     s' = f, kappa_eps' = f_s kappa_eps + f_e, pull' = f_s pull, kappa_T' = f_s kappa_T + f_T,
     l' = |x'| (``wrap3d``), by the tableau of ``fixed`` (``kernel.FixedStep``) with steps
-    of at most its largest step. Returns (status, s_OB, kappa_eps, pull, kappa_T, arc,
-    f_A, f_B); status OK, LEFT_MUSCLE, BAD_DENOMINATOR or NOT_FINITE.
+    of at most its largest step. The strain's share of the profile is computed once
+    (``thickness.strain_constants``), and cos and sin at a stage by rotation from the step's
+    start (``lean._rotations``). Returns (status, s_OB, kappa_eps, pull, kappa_T, arc, f_A,
+    f_B); status OK, LEFT_MUSCLE, BAD_DENOMINATOR or NOT_FINITE.
     """
     st = FixedStep(*fixed)
-    A, B, C = st.A, st.B, st.C
+    A, B = st.A, st.B  # the nodes C enter through the rotations by c_j h
     length = ProfileArgs(*prof).l0 * (1.0 + eps)  # l = l0 (1 + eps)
     ra = section_rates(section, sigma_a, profile_point(prof, s_oa, eps), T)
     if not ra[5] > st.min_den:
@@ -203,6 +227,8 @@ def wrap(section, prof, fixed, sigma_a, sigma_b, s_oa, eps, T):
         return OK, s_oa, 0.0, 1.0, 0.0, 0.0, ra[0], ra[0]
     n = max(1, math.ceil(abs(sigma_b - sigma_a) / st.max_step))
     h = (sigma_b - sigma_a) / n
+    pc = strain_constants(prof, eps)
+    rot = _rotations(h)
     m = B.shape[0]
     k = np.empty((4, m))  # stage slopes of s, kappa_eps, pull, kappa_T
     s, ze, zp, zt, arc = s_oa, 0.0, 1.0, 0.0, 0.0
@@ -210,6 +236,7 @@ def wrap(section, prof, fixed, sigma_a, sigma_b, s_oa, eps, T):
         sg = sigma_a + step * h
         if not (0.0 <= s <= length):
             return LEFT_MUSCLE, s, ze, zp, zt, arc, ra[0], ra[0]
+        c0, s0 = math.cos(sg), math.sin(sg)
         dl = 0.0
         for j in range(m):
             ss, ye, yp, yt = s, ze, zp, zt
@@ -219,8 +246,9 @@ def wrap(section, prof, fixed, sigma_a, sigma_b, s_oa, eps, T):
                 ye += c * k[1, q]
                 yp += c * k[2, q]
                 yt += c * k[3, q]
-            f, f_s, f_e, f_T, speed, den = section_rates(
-                section, sg + C[j] * h, profile_point(prof, ss, eps), T)
+            cr, sr = rot[j]
+            f, f_s, f_e, f_T, speed, den = _stage_rates(section, c0 * cr - s0 * sr,
+                                                        s0 * cr + c0 * sr, pc, ss, T)
             if not den > st.min_den:
                 return BAD_DENOMINATOR, s, ze, zp, zt, arc, ra[0], ra[0]
             k[0, j] = f
@@ -332,9 +360,10 @@ def evaluate(chart, prof, fixed, drive, z, theta, max_wrap, D, g, G_z, G_p):
 
     On a sphere with (q1, q2) = (z5, z6) != 0 the chart is turned by them first and they are
     set to 0 in z (in place). D is a (2, 4, 5, 3) workspace (``end_frame`` at A and B).
-    Returns (status, chart, s_OB, A's (Q, e_C, e_C_perp, b), B's (Q, e_C, e_C_perp),
-    O, I, dI/dtheta); status OK, ARC (|sigma_B - sigma_A| not below max_wrap) or that of
-    ``wrap``.
+    Returns (status, chart, s_OB, A's (Q, e_C, e_C_perp, b), B's (Q, e_C, e_C_perp, b),
+    O, I, dI/dtheta, slopes); slopes = (ds_OB/d(s_OA, sigma_A, sigma_B, eps, T),
+    dw_B/d(sigma_A, sigma_B, T)); status OK, ARC (|sigma_B - sigma_A| not below max_wrap) or
+    that of ``wrap``.
     """
     if chart[0] != EXTRUDED and (z[4] != 0.0 or z[5] != 0.0):
         chart = turned(chart, z[4], z[5])
@@ -419,7 +448,8 @@ def evaluate(chart, prof, fixed, drive, z, theta, max_wrap, D, g, G_z, G_p):
     G_p[3] = dot(ecb, di)
     G_p[4] = dot(epb, di)
     G_p[5] = dot(e3b, di)
-    return (status, chart, s_ob, (Qa, eca, epa, ba), (Qb, ecb, epb, bb), o, i, di)
+    slopes = (pull, -f_a * pull, f_b, k_eps, k_T, -T * speed_a, T * speed_b, arc)
+    return (status, chart, s_ob, (Qa, eca, epa, ba), (Qb, ecb, epb, bb), o, i, di, slopes)
 
 
 # ------------------------------------------------------------------------- Newton
@@ -486,37 +516,15 @@ def newton(chart, prof, fixed, drive, theta, z0, settings, D):
 
 
 @jit
-def warm(chart, prof, fixed, drive, settings, theta, th1, z1, dz1, D, out):
-    """
-    Take the warm step of a wrapped pose at theta from the last one (th1, z1, dz1) into ``out``.
-
-    The predictor z1 + dz1 (theta - th1) (``tracker3d``), ``newton`` from it on the last
-    pose's chart, and the velocity level dz/dtheta = -G_z^-1 G_p (Eq. 6.45, 6.51) at its
-    solution; ``out`` is a ``Row``: length l0 (1 + eps), dl/dtheta = l0 deps/dtheta, the
-    line-of-action arm -e_CB . dI/dtheta and what ``solve3d.Pose3`` holds. Returns (status,
-    the solution's chart); status OK, a ``newton`` status or SINGULAR.
-    """
-    z0 = z1 + (theta - th1) * dz1
-    status, its, z, ev, g, G_z, G_p = newton(chart, prof, fixed, drive, theta, z0, settings, D)
-    out[Row.STATUS] = status
+def _fill(out, its, z, dz, residual, s_ob, end_a, end_b, ch, i, di, l0):
+    """Write a solved pose into the ``Row`` out: z, dz/dtheta, l, dl/dtheta, the lines."""
+    out[Row.STATUS] = OK
     out[Row.ITERATIONS] = its
-    if status != OK:
-        return status, chart
-    rhs = np.empty((6, 1))
-    for q in range(6):
-        rhs[q, 0] = -G_p[q]
-    try:
-        dz = solve_small(G_z, rhs)[:, 0]
-    except Exception:  # noqa: BLE001 - numba catches Exception only (ZeroDivisionError)
-        out[Row.STATUS] = SINGULAR
-        return SINGULAR, chart
-    _, ch, s_ob, end_a, end_b, o, i, di = ev
-    l0 = ProfileArgs(*prof).l0
     for q in range(6):
         out[Row.Z + q] = z[q]
         out[Row.DZ + q] = dz[q]
     out[Row.S_OB] = s_ob
-    out[Row.RESIDUAL] = max_abs(g)
+    out[Row.RESIDUAL] = residual
     out[Row.LENGTH] = l0 * (1.0 + z[3])
     out[Row.DLENGTH] = l0 * dz[3]
     qa, eca, epa, ba = end_a
@@ -533,6 +541,111 @@ def warm(chart, prof, fixed, drive, settings, theta, th1, z1, dz1, D, out):
         out[Row.R_A + x] = qa[x] + ba * epa[x]
         out[Row.E_CA + x] = eca[x]
         out[Row.E_PB + x] = epb[x]
+
+
+@jit
+def hermite(theta, th1, z1, dz1, th0, z0, dz0):
+    """
+    Return the cubic Hermite polynomial through (th0, z0, dz0), (th1, z1, dz1) at theta.
+
+    ``solver.warm.hermite`` for the six unknowns: with H = th1 - th0, t = (theta - th0)/H,
+    z = h00 z0 + h10 H dz0 + h01 z1 + h11 H dz1.
+    """
+    H = th1 - th0
+    t = (theta - th0) / H
+    t2 = t * t
+    t3 = t2 * t
+    h00 = 2.0 * t3 - 3.0 * t2 + 1.0
+    h10 = (t3 - 2.0 * t2 + t) * H
+    h01 = -2.0 * t3 + 3.0 * t2
+    h11 = (t3 - t2) * H
+    return h00 * z0 + h10 * dz0 + h01 * z1 + h11 * dz1
+
+
+@jit
+def one_step(chart, prof, fixed, drive, settings, theta, guess, D, out):
+    """
+    Take the one-evaluation step from the Hermite predictor ``guess`` (``solver.warm._one_step``).
+
+    One evaluation at the guess, dz = -G_z^-1 g and the velocity level -G_z^-1 G_p there; the
+    step is accepted when ||dz||inf <= ``solver.warm.ONE_STEP_TOL`` (s_OA and w_A in units
+    of l0, angles and the pitch as they are). s_OB and e_C at B then follow to first order
+    in dz (their derivatives of ``evaluate``: ds_OB/dz as in ``constraints3d``, de_C/dv_B of
+    ``end_frame``). On a cylinder's chart only (a sphere's turns from pose to pose). Returns
+    whether the step was taken (out filled).
+    """
+    max_wrap = settings[2]
+    g, G_z, G_p = np.empty(6), np.empty((6, 6)), np.empty(6)
+    z = guess.copy()
+    ev = evaluate(chart, prof, fixed, drive, z, theta, max_wrap, D, g, G_z, G_p)
+    if ev[0] != OK:
+        return False
+    rhs = np.empty((6, 2))
+    for q in range(6):
+        rhs[q, 0] = -g[q]
+        rhs[q, 1] = -G_p[q]
+    try:
+        X = solve_small(G_z, rhs)
+    except Exception:  # noqa: BLE001 - numba catches Exception only (ZeroDivisionError)
+        return False
+    l0 = ProfileArgs(*prof).l0
+    x = X[:, 0]
+    size = max(abs(x[0]) / l0, abs(x[1]), abs(x[2]), abs(x[3]), abs(x[4]) / l0, abs(x[5]))
+    if not size <= ONE_STEP_TOL:  # NaN too
+        return False
+    _, ch, s_ob, end_a, end_b, o, i, di, w = ev
+    # s_OB and e_C at B to first order: v_B = (sigma_B, s_OB, eps, T, w_B)
+    ds = w[0] * x[0] + w[1] * x[1] + w[2] * x[2] + w[3] * x[3] + w[4] * x[5]
+    dv = (x[2], ds, x[3], x[5], x[4] + w[5] * x[1] + w[6] * x[2] + w[7] * x[5])
+    qb, ecb, epb, bb = end_b
+    e = (ecb[0], ecb[1], ecb[2])
+    e = (e[0] + D[1, 1, 0, 0] * dv[0] + D[1, 1, 1, 0] * dv[1] + D[1, 1, 2, 0] * dv[2]
+         + D[1, 1, 3, 0] * dv[3] + D[1, 1, 4, 0] * dv[4],
+         e[1] + D[1, 1, 0, 1] * dv[0] + D[1, 1, 1, 1] * dv[1] + D[1, 1, 2, 1] * dv[2]
+         + D[1, 1, 3, 1] * dv[3] + D[1, 1, 4, 1] * dv[4],
+         e[2] + D[1, 1, 0, 2] * dv[0] + D[1, 1, 1, 2] * dv[1] + D[1, 1, 2, 2] * dv[2]
+         + D[1, 1, 3, 2] * dv[3] + D[1, 1, 4, 2] * dv[4])
+    _fill(out, 1, z + x, X[:, 1], max_abs(g), s_ob + ds, end_a, (qb, e, epb, bb), ch, i, di,
+          l0)
+    return True
+
+
+@jit
+def warm(chart, prof, fixed, drive, settings, theta, th1, z1, dz1, have0, th0, z0, dz0, D,
+         out):
+    """
+    Take the warm step of a wrapped pose at theta from the last one (th1, z1, dz1) into ``out``.
+
+    On a cylinder's chart, when the pose before (th0, z0, dz0) was wrapped too (``have0``)
+    and the angle steps are regular (``solver.warm.regular``), the cubic Hermite predictor
+    and ``one_step``; otherwise, or when that step is not taken, the predictor
+    z1 + dz1 (theta - th1) (``tracker3d``) or the Hermite one, ``newton`` from it on the last
+    pose's chart, and the velocity level dz/dtheta = -G_z^-1 G_p (Eq. 6.45, 6.51) at its
+    solution. ``out`` is a ``Row``: length l0 (1 + eps), dl/dtheta = l0 deps/dtheta, the
+    line-of-action arm -e_CB . dI/dtheta and what ``solve3d.Pose3`` holds. Returns (status,
+    the solution's chart); status OK, a ``newton`` status or SINGULAR.
+    """
+    if have0 and chart[0] == EXTRUDED and regular(theta, th1, th0):
+        z_0 = hermite(theta, th1, z1, dz1, th0, z0, dz0)
+        if one_step(chart, prof, fixed, drive, settings, theta, z_0, D, out):
+            return OK, chart
+    else:
+        z_0 = z1 + (theta - th1) * dz1
+    status, its, z, ev, g, G_z, G_p = newton(chart, prof, fixed, drive, theta, z_0, settings, D)
+    out[Row.STATUS] = status
+    out[Row.ITERATIONS] = its
+    if status != OK:
+        return status, chart
+    rhs = np.empty((6, 1))
+    for q in range(6):
+        rhs[q, 0] = -G_p[q]
+    try:
+        dz = solve_small(G_z, rhs)[:, 0]
+    except Exception:  # noqa: BLE001 - numba catches Exception only (ZeroDivisionError)
+        out[Row.STATUS] = SINGULAR
+        return SINGULAR, chart
+    _, ch, s_ob, end_a, end_b, o, i, di, _ = ev
+    _fill(out, its, z, dz, max_abs(g), s_ob, end_a, end_b, ch, i, di, ProfileArgs(*prof).l0)
     return OK, ch
 
 
@@ -561,7 +674,11 @@ class Track(enum.IntEnum):
     E1 = 13  # 3 slots each
     E2 = 16
     A = 19
-    SIZE = 22
+    HAVE_PREVIOUS = 22  # 1.0 when the pose before it was wrapped too (``warm``)
+    PREVIOUS_THETA = 23
+    PREVIOUS_Z = 24  # 6 slots
+    PREVIOUS_DZ = 30  # 6 slots
+    SIZE = 36
 
 
 @jit
@@ -569,7 +686,8 @@ def track(chart, prof, fixed, drive, settings, limits, theta, k0, state, rows):
     """
     Run ``warm`` on theta[k0], theta[k0 + 1], ... while each sample is an ordinary one.
 
-    ``state``: the last wrapped pose (``Track``), updated after every answered sample;
+    ``state``: the last wrapped pose and the one before it when wrapped (``Track``), updated
+    after every answered sample;
     ``limits``: (largest warm step [rad], the strain's open range (lo, hi), the largest
     residual). A sample is answered into rows[k] (``Row``) unless its angle is not finite
     or too far from the last, the insertion lies inside the surface, the step fails, the
@@ -583,6 +701,10 @@ def track(chart, prof, fixed, drive, settings, limits, theta, k0, state, rows):
     z1 = state[Track.Z:Track.Z + 6].copy()
     dz1 = state[Track.DZ:Track.DZ + 6].copy()
     th1 = state[Track.THETA]
+    have0 = state[Track.HAVE_PREVIOUS] == 1.0
+    z0 = state[Track.PREVIOUS_Z:Track.PREVIOUS_Z + 6].copy()
+    dz0 = state[Track.PREVIOUS_DZ:Track.PREVIOUS_DZ + 6].copy()
+    th0 = state[Track.PREVIOUS_THETA]
     ch = (kind, section, origin,
           (state[Track.E1], state[Track.E1 + 1], state[Track.E1 + 2]),
           (state[Track.E2], state[Track.E2 + 1], state[Track.E2 + 2]),
@@ -594,7 +716,8 @@ def track(chart, prof, fixed, drive, settings, limits, theta, k0, state, rows):
         if contains(ch, joint_ends(drive, th)[1]):
             return k
         out = rows[k]
-        status, ch_new = warm(ch, prof, fixed, drive, settings, th, th1, z1, dz1, D, out)
+        status, ch_new = warm(ch, prof, fixed, drive, settings, th, th1, z1, dz1, have0, th0, z0,
+                              dz0, D, out)
         if status != OK:
             return k
         eps = out[Row.Z + 3]
@@ -606,14 +729,20 @@ def track(chart, prof, fixed, drive, settings, limits, theta, k0, state, rows):
             if not math.isfinite(out[q]):
                 return k
         ch = ch_new
-        th1 = th
+        have0, th0, th1 = True, th1, th
         for q in range(6):
+            z0[q] = z1[q]
+            dz0[q] = dz1[q]
             z1[q] = out[Row.Z + q]
             dz1[q] = out[Row.DZ + q]
         state[Track.THETA] = th
+        state[Track.HAVE_PREVIOUS] = 1.0
+        state[Track.PREVIOUS_THETA] = th0
         for q in range(6):
             state[Track.Z + q] = z1[q]
             state[Track.DZ + q] = dz1[q]
+            state[Track.PREVIOUS_Z + q] = z0[q]
+            state[Track.PREVIOUS_DZ + q] = dz0[q]
         for x in range(3):
             state[Track.E1 + x] = ch[3][x]
             state[Track.E2 + x] = ch[4][x]

@@ -68,7 +68,8 @@ class Tracker3D(Tracker):
             z, ev, its = model.newton(free.chart, np.array(free.z), theta,
                                       max_iter=WARM_MAX_ITER)
         elif self.integrator == FAST:
-            return self._checked(theta, fast3d.warm_pose(model, self.bundles, theta, last))
+            return self._checked(theta, fast3d.warm_pose(model, self.bundles, theta, last,
+                                                         self.previous))
         else:
             z0 = np.array(last.z) + (theta - last.theta) * np.array(last.dz_dtheta)
             z, ev, its = model.newton(last.chart, z0, theta, max_iter=WARM_MAX_ITER)
@@ -105,10 +106,16 @@ class Tracker3D(Tracker):
         return Sample(pose, theta, pose.moment_arm, pose.line_of_action_moment_arm, rate, cold,
                       transition)
 
-    @staticmethod
-    def _second_point(last: Pose3 | None) -> None:
-        """Return None: the spatial warm step predicts linearly, from ``last`` alone."""
-        return None
+    def _second_point(self, last: Pose3 | None) -> tuple | None:
+        """
+        Return the pose before the next one, for the compiled step's Hermite predictor.
+
+        (theta, z, dz/dtheta) of ``last`` when it was wrapped, on 'fast'; None otherwise: the
+        reference warm step predicts linearly, from the last pose alone.
+        """
+        if self.integrator != FAST or last is None or not last.in_contact:
+            return None
+        return (last.theta, np.array(last.z), np.array(last.dz_dtheta))
 
     @staticmethod
     def _values(smp: Sample) -> tuple:
