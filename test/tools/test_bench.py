@@ -46,3 +46,26 @@ def test_bench_smoke_runs_and_is_finite():
         assert math.isfinite(data['process'][key]) and data['process'][key] > 0, key
     # the smoke run times the warm start only (the cold one compiles for a minute)
     assert data['startup']['warm_ready_s'] > 0
+    check_geodesic(data)
+
+
+def check_geodesic(data):
+    """The 3-D solver's keys: finite and positive (no speed assertions)."""
+    for key in ('sphere', 'cylinder'):
+        assert math.isfinite(data['geodesic.us_per_sample'][key]), key
+        assert data['geodesic.us_per_sample'][key] > 0, key
+    assert math.isfinite(data['geodesic.plane_ratio']) and data['geodesic.plane_ratio'] > 0
+    g = data['geodesic'] if 'geodesic' in data else data['details']['geodesic']
+    assert all(f > 0.9 for f in g['compiled_fraction'].values()), g['compiled_fraction']
+    for tool in ('mujoco', 'opensim'):  # timed beside ours when installed: the same path
+        for rel in g.get(f'{tool}_length_rel', {}).values():
+            assert rel < 1e-6, (tool, rel)
+
+
+def test_bench_geodesic_only_runs_and_emits_its_keys():
+    r = subprocess.run(
+        [sys.executable, '-m', 'thickwrap_ros', 'bench', '--geodesic-only', '--smoke', '--json'],
+        capture_output=True, text=True, timeout=900,
+    )
+    assert r.returncode == 0, r.stderr[-3000:]
+    check_geodesic(json.loads(r.stdout))

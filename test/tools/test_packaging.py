@@ -60,8 +60,9 @@ PIP_ONLY = {
     'rerun': 'rerun-sdk',
     'zstandard': 'zstandard',
 }
-#: Optional pip-only modules, each in a requirements file of its own.
-OPTIONAL_REQUIREMENTS = {'opensim': 'requirements-opensim.txt'}
+#: Optional pip-only modules, each in a requirements file of its own (mujoco: a test
+#: dependency that ``bench`` also times beside the 3-D solver when it is installed).
+OPTIONAL_REQUIREMENTS = {'opensim': 'requirements-opensim.txt', 'mujoco': 'requirements-dev.txt'}
 
 #: package.xml tags that make a key available when the code runs, and when the tests run.
 EXEC_TAGS = ('depend', 'exec_depend')

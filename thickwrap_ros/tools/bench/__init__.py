@@ -36,7 +36,11 @@ Measured side by side in one run on this machine:
     (3 s with ``--smoke``), and ``node.lost_fraction`` and ``node.dropped_stale_fraction``
     at 1 kHz beside a CPU hog (one busy process per core), interleaved with the relay under
     the same hog. ``writer.rss_growth_mib`` is the writer's growth over the second half of
-    item 8 (the last 5 minutes of 10 by default).
+    item 8 (the last 5 minutes of 10 by default);
+11. the 3-D solver's compiled path (``geodesic``; ``--geodesic-only`` runs just this):
+    ``geodesic.us_per_sample`` on a sphere and a cylinder, ``geodesic.plane_ratio`` (the
+    cross-section case over the planar solver), and MuJoCo's tendon and OpenSim's
+    ``Scholz2015GeometryPath`` on the same thin geometry when they are installed.
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ import statistics
 import sys
 
 from .emg import bench_emg, bench_latency, print_emg, print_latency
+from .geodesic import bench_geodesic, print_geodesic
 from .kernel import bench_kernel, print_kernel
 from .lost import bench_crash, bench_hog, print_crash, print_hog
 from .node import (
@@ -74,6 +79,7 @@ def run(smoke: bool, node_seconds: float, pair_seconds: float = 15.0,
     per_update_ms = 1e3 / fast['updates_per_s']
     out = {
         'kernel': bench_kernel(0.3 if smoke else 4.0, 1 if smoke else 3),
+        'geodesic': bench_geodesic(0.3 if smoke else 4.0, 1 if smoke else 3),
         'tracker': fast,
         'tracker_fast': bench_tracker('fast', seconds),
         'tracker_reference': ref,
@@ -132,6 +138,12 @@ def run_kernel(smoke: bool) -> dict:
     return out
 
 
+def geodesic_keys(g: dict) -> dict:
+    """Return the ``bench --json`` keys of the 3-D solver's figures."""
+    return {'geodesic.us_per_sample': g['us_per_sample'],
+            'geodesic.plane_ratio': g['plane_ratio']}
+
+
 def run_pair(smoke: bool, pair_seconds: float = 15.0, pair_rounds: int = 2) -> dict:
     """Run the freeze probe, the interleaved node/relay run, and the probe again."""
     probe = 1.0 if smoke else 10.0
@@ -146,6 +158,7 @@ def run_pair(smoke: bool, pair_seconds: float = 15.0, pair_rounds: int = 2) -> d
 def print_table(r: dict) -> None:
     t, tr, c = r['tracker'], r['tracker_reference'], r['cold']
     print_kernel(r['kernel'])
+    print_geodesic(r['geodesic'])
     print('Tracker, 1 kHz abduction 0-80-0 deg at 0.5 Hz (one core)')
     for name, x in (('lean (auto):', t), ('fast:', r['tracker_fast'])):
         print(
@@ -274,6 +287,14 @@ def main(args) -> int:
                 print(f'  tracker ({name}) p50 {r["tracker_p50_us"][name]:.1f} us')
             print_stalls(r['stalls_after'], ' (after)')
         return 0
+    if getattr(args, 'geodesic_only', False):
+        g = bench_geodesic(0.3 if args.smoke else 4.0, 1 if args.smoke else 3)
+        if args.json:
+            json.dump({**geodesic_keys(g), 'geodesic': g}, sys.stdout, indent=1, default=float)
+            sys.stdout.write('\n')
+        else:
+            print_geodesic(g)
+        return 0
     if getattr(args, 'emg_only', False):
         e = bench_emg(seconds=1.0 if args.smoke else 30.0)
         lat = bench_latency(2.0 if args.smoke else 20.0)
@@ -381,6 +402,7 @@ def main(args) -> int:
             'read': {k: r['read'][k] for k in ('records_read_us', 'rosbags_read_us',
                                                'at_once_decode_us', 'rosbags_decode_us',
                                                'read_ratio', 'decode_ratio')},
+            **geodesic_keys(r['geodesic']),
             **summary(r),
             **lost_keys(r),
             'details': r,
@@ -438,6 +460,10 @@ def add_parser(sub) -> None:
     bp.add_argument(
         '--kernel-only', action='store_true',
         help='run only the compiled kernel figures (lean against fast, interleaved)',
+    )
+    bp.add_argument(
+        '--geodesic-only', action='store_true',
+        help="run only the 3-D solver's figures (sphere, cylinder, plane ratio, MuJoCo, OpenSim)",
     )
     bp.add_argument(
         '--emg-only', action='store_true', help='run only the live EMG chain figure'
