@@ -50,7 +50,7 @@ def test_bench_smoke_runs_and_is_finite():
 
 
 def check_geodesic(data):
-    """The 3-D solver's keys: finite and positive (no speed assertions)."""
+    """Check the 3-D solver's keys: finite and positive (no speed assertions)."""
     for key in ('sphere', 'cylinder'):
         assert math.isfinite(data['geodesic.us_per_sample'][key]), key
         assert data['geodesic.us_per_sample'][key] > 0, key

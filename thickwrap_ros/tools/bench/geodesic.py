@@ -6,17 +6,20 @@ alternating), each the median over the pieces:
 
 - ``us_per_sample``: the compiled loop (``Tracker3D(model, integrator='fast').run``) on a
   thick strand (curved parabola, Eq. 5.84 and 5.88) over a sphere and an oblique circular
-  cylinder, a 1 kHz abduction 0 -> 80 -> 0 deg at 0.5 Hz of an oblique joint, wrapped at every
-  sample, after the first (cold) sample, which is not timed; ``thin_us_per_sample`` the same
-  with b = 0, the geometry the baselines get;
+  cylinder, a 1 kHz abduction 0 -> 70 -> 0 deg at 0.5 Hz of an oblique joint (``TOP_DEG``:
+  the thin strand lifts off at 76 deg), wrapped at every sample, after the first (cold)
+  sample, which is not timed; ``thin_us_per_sample`` the same with b = 0, the geometry the
+  baselines get;
 - ``plane_ratio``: the compiled loop on the cross-section case (the thesis deltoid as an
   elliptic cylinder along the hinge axis) over the planar solver's compiled loop
   (``FastChannel.run``, lean; it also runs the stream rules, the activation and the Hill
   force) on the same angles, the median of the pieces' ratios; ``plane_ratio_fast`` the same
   against the planar fast integration;
 - ``mujoco_us_per_sample`` (mujoco installed): MuJoCo's spatial tendon on the same thin
-  geometry, per sample from Python as its API is used (qpos set, ``mj_kinematics``,
-  ``mj_comPos``, ``mj_tendon``: its length and dL/dq), and ``opensim_us_per_sample``
+  geometry, per sample from Python as its API is used (qpos and the side site set,
+  ``mj_kinematics``, ``mj_comPos``, ``mj_tendon``: its length and dL/dq; the side site, which
+  picks MuJoCo's side of the sphere, over the middle of our wrap at that sample, computed
+  before), and ``opensim_us_per_sample``
   (opensim 4.6 installed): ``Scholz2015GeometryPath`` over ``ContactSphere`` /
   ``ContactCylinder`` (coordinate set, ``realizePosition``, ``getLength``,
   ``computeMomentArm``); each with its largest relative difference of length to ours over
@@ -25,6 +28,7 @@ alternating), each the median over the pieces:
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import statistics
 import time
@@ -42,6 +46,8 @@ from ...solver.thickness import constant, curved_parabola
 CHUNK = 250
 #: The strand's unstretched length [m] and the surfaces' radius [m].
 L0, RADIUS = 0.16, 0.03
+#: The top of the abduction [deg]: the strand stays wrapped on both surfaces.
+TOP_DEG = 70.0
 
 
 def oblique_drive() -> JointDrive:
@@ -116,7 +122,7 @@ def _v(v) -> str:
 class MuJoCo:
     """MuJoCo's spatial tendon O -> wrap geom (with a side site) -> I on a hinge."""
 
-    def __init__(self, surface, drive, side, theta):
+    def __init__(self, surface, drive, sides, theta):
         import mujoco
 
         self.mj = mujoco
@@ -128,7 +134,7 @@ class MuJoCo:
         xml = f"""<mujoco><option gravity="0 0 0"/><worldbody>
           <site name="O" pos="{_v(drive.origin)}"/>
           <geom name="w" {geom} contype="0" conaffinity="0"/>
-          <site name="side" pos="{_v(side)}"/>
+          <site name="side" pos="{_v(sides[0])}"/>
           <body name="humerus" pos="{_v(drive.centre)}">
             <joint name="q" type="hinge" axis="{_v(drive.axis)}"/>
             <geom type="sphere" size="0.001" mass="1" contype="0" conaffinity="0"/>
@@ -139,11 +145,15 @@ class MuJoCo:
         self.m = mujoco.MjModel.from_xml_string(xml)
         self.d = mujoco.MjData(self.m)
         self.length = np.full(len(theta), math.nan)
+        self.sides = sides
+        self.site = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_SITE, 'side')
 
     def run(self, theta, lo, hi):
         mj, m, d = self.mj, self.m, self.d
         qpos, ten_length, ten_J, out = d.qpos, d.ten_length, d.ten_J, self.length
+        site_pos, site, sides = m.site_pos, self.site, self.sides
         for k in range(lo, hi):
+            site_pos[site] = sides[k]
             qpos[0] = theta[k]
             mj.mj_kinematics(m, d)
             mj.mj_comPos(m, d)
@@ -221,12 +231,16 @@ def _opensim():
         return None
 
 
-def _side(tracker) -> np.ndarray:
-    """Return a side site over the middle of the tracker's first wrap (MuJoCo's wrap side)."""
-    p = tracker.last
-    mid = 0.5 * (p.z[1] + p.z[2])
-    return p.chart.origin + 3.0 * RADIUS * (math.cos(mid) * p.chart.e1
-                                            + math.sin(mid) * p.chart.e2)
+def _sides(model, theta) -> np.ndarray:
+    """Return MuJoCo's side site at every angle: over the middle of our wrap, 3 R out."""
+    tracker = Tracker3D(model, integrator='fast')
+    out = np.empty((len(theta), 3))
+    for k, th in enumerate(theta):
+        p = tracker.try_update(th).sample.pose
+        mid = 0.5 * (p.z[1] + p.z[2])
+        out[k] = p.chart.origin + 3.0 * RADIUS * (math.cos(mid) * p.chart.e1
+                                                  + math.sin(mid) * p.chart.e2)
+    return out
 
 
 def interleaved(runners: dict, theta, chunk: int = CHUNK) -> dict:
@@ -248,11 +262,9 @@ def _runners(theta, drive, thick, thin, osim, plane3d, spec) -> dict:
     for name, (surface, hint) in surfaces().items():
         runners[name] = Ours(Model3D(surface, thick, drive, wrap_axis=hint), theta)
         runners[f'{name}_thin'] = Ours(Model3D(surface, thin, drive, wrap_axis=hint), theta)
-        try:
-            runners[f'{name}_mujoco'] = MuJoCo(surface, drive,
-                                               _side(runners[f'{name}_thin'].tracker), theta)
-        except ImportError:
-            pass
+        if importlib.util.find_spec('mujoco') is not None:
+            sides = _sides(runners[f'{name}_thin'].tracker.model, theta)
+            runners[f'{name}_mujoco'] = MuJoCo(surface, drive, sides, theta)
         if osim is not None:
             p = runners[f'{name}_thin'].tracker.last
             mid = 0.5 * (p.z[1] + p.z[2])
@@ -266,7 +278,7 @@ def _runners(theta, drive, thick, thin, osim, plane3d, spec) -> dict:
 
 def bench_geodesic(seconds: float = 4.0, rounds: int = 3) -> dict:
     """Time the cases of the module docstring side by side; return the figures."""
-    theta, _ = abduction(1000.0, seconds)
+    theta, _ = abduction(1000.0, seconds, top_deg=TOP_DEG)
     drive = oblique_drive()
     thick, thin = curved_parabola(0.006, 0.65, L0, 0.3), constant(0.0, L0)
     osim = _opensim()
@@ -314,7 +326,7 @@ def bench_geodesic(seconds: float = 4.0, rounds: int = 3) -> dict:
 def print_geodesic(g: dict) -> None:
     """Print ``bench_geodesic``'s figures."""
     print(f'3-D solver, compiled, {g["rounds"]} x {g["samples"]} samples of a 1 kHz abduction '
-          f'0-80-0 deg, interleaved every {g["chunk"]} samples (medians over the pieces)')
+          f'0-{TOP_DEG:g}-0 deg, interleaved every {g["chunk"]} samples (medians over the pieces)')
     for k, v in g['us_per_sample'].items():
         line = (f'  {k:9s} thick {v:6.2f} us   thin {g["thin_us_per_sample"][k]:6.2f} us')
         for tool in ('mujoco', 'opensim'):
