@@ -2,7 +2,8 @@
 Which compiled kernels the solver has, and whether numba's disk cache holds them all.
 
 The node asks before its first solve, so that a start that must compile first says so;
-``python -m thickwrap_ros compile`` (``tools.compile``) fills the cache ahead.
+``python -m thickwrap_ros compile`` (``tools.compile``) fills the cache ahead, the 3-D
+solver's kernels included.
 """
 
 from __future__ import annotations
@@ -22,12 +23,21 @@ def load() -> list:
     return jit.KERNELS
 
 
-def pending() -> list[str]:
-    """Return the kernels numba would have to compile now (empty: the cache is complete)."""
+#: Kernels of the 3-D solver (by module name), which the node does not run yet: its start
+#: neither compiles them nor waits for them; ``compile`` fills them with the rest.
+SPATIAL = f'{__package__}.spatial.'
+
+
+def pending(every: bool = False) -> list[str]:
+    """
+    Return the kernels numba would have to compile now (empty: the cache is complete).
+
+    Those the node's start compiles (all but ``SPATIAL``'s), or ``every`` one (``compile``).
+    """
     if not jit.JIT:
         return []
     load()
-    return jit.uncached()
+    return [n for n in jit.uncached() if every or not n.startswith(SPATIAL)]
 
 
 def estimate_s() -> float:
