@@ -23,7 +23,7 @@ from thickwrap_ros.solver.spatial.tracker3d import Tracker3D
 from thickwrap_ros.solver.thickness import constant
 
 try:
-    from thickwrap_ros.osim_target import import_opensim
+    from thickwrap_ros.calibration.osim_target import import_opensim
 
     osim = import_opensim()
 except ImportError:  # pragma: no cover - scripts/test.sh installs it
