@@ -12,8 +12,9 @@ The work is the node's, ``sweep``'s and ``process``'s own: every shipped preset 
 checked as the node checks it (the trial solves), each muscle's channel answers a short
 abduction cycle through the compiled per-sample call and the compiled trajectory loop
 (lift-off and touchdown included) with the contours the node draws, on each compiled
-integrator, the characteristic curves are swept, and a short record of raw EMG goes
-through the live EMG chain and the neural activation. Afterwards
+integrator, the characteristic curves are swept, a short record of raw EMG goes through
+the live EMG chain and the neural activation, and the 3-D solver's compiled path runs over
+a sphere and a cylinder (``solver.spatial.tracker3d.warm_up``). Afterwards
 every kernel of ``solver.jit.KERNELS`` must be in the cache; one that is not is an error
 (a kernel the warm-up misses would be compiled on a user's first sample).
 
@@ -30,6 +31,7 @@ import time
 import numpy as np
 
 from ..solver import emg, jit, kernels
+from ..solver.spatial import tracker3d
 
 #: The presets whose muscles the warm-up runs (config/).
 PRESETS = ('shoulder.yaml', 'deltoid.yaml', 'shoulder_outline.yaml')
@@ -69,6 +71,7 @@ def warm_up(config_dir: str) -> int:
             characteristic_curves(cfg, n=25)
             count += 1
     emg.warm_up()  # the EMG chain and the neural activation
+    tracker3d.warm_up()  # the 3-D solver's compiled path (sphere, cylinder)
     return count
 
 
@@ -81,7 +84,7 @@ def compile_all(config_dir: str | None = None, out=sys.stderr) -> int:
         print(f'solver kernels: numba is not installed or is disabled; nothing to compile '
               f'({where})', file=out)
         return 0
-    todo = kernels.pending()
+    todo = kernels.pending(every=True)
     if not todo:
         print(f'solver kernels: all {len(jit.KERNELS)} up to date in the cache ({where})',
               file=out)

@@ -9,6 +9,11 @@ Lift-off is the wrapped solution reaching sigma_B < sigma_A, touchdown the free 
 falling below zero (``free3d``); both are located by root finding. The loop and its
 statuses are ``solver.tracker.Tracker``'s (``try_update`` never raises); this module gives
 its 3-D hooks.
+
+With ``integrator='fast'`` the warm step of a wrapped pose is the compiled one
+(``kernels.warm``, through ``fast3d``), and ``run`` answers a stream of angles in the compiled
+loop (``kernels.track``); cold starts, lift-off, touchdown, free strands and failed steps
+take the reference path either way.
 """
 
 from __future__ import annotations
@@ -17,18 +22,36 @@ import math
 
 import numpy as np
 
-from . import free3d
+from . import fast3d, free3d
 from .solve3d import Model3D, OutOfRange3, Pose3
 from .surfaces import SurfaceError
 from ..pose import SolveError
 from ..tracker import BAD_INPUT, OK, OUT_OF_RANGE, SOLVER_FAILED  # noqa: F401 - re-exported
 from ..tracker import Sample, Tracker, WARM_MAX_ITER
 
+#: The warm step's integrators: scipy's DOP853 on the reference path, or compiled.
+REFERENCE, FAST = 'reference', 'fast'
+INTEGRATORS = (REFERENCE, FAST)
+
 
 class Tracker3D(Tracker):
     """Warm-started solves over a stream of joint angles (the loop of ``solver.tracker``)."""
 
     out_of_range = (OutOfRange3, SurfaceError)  # SurfaceError: e.g. O, I, centre collinear
+
+    def __init__(self, model, *args, integrator: str = REFERENCE, **kwargs):
+        super().__init__(model, *args, **kwargs)
+        if integrator not in INTEGRATORS:
+            raise ValueError(f'unknown integrator {integrator!r}; use one of {INTEGRATORS}')
+        self.integrator = integrator
+        #: the compiled functions' bundles of the model (``fast3d.args``), on 'fast'
+        self.bundles = fast3d.args(model, WARM_MAX_ITER) if integrator == FAST else None
+
+    def run(self, theta) -> fast3d.Run:
+        """Answer every angle of ``theta`` in turn (``fast3d.run``: compiled on 'fast')."""
+        if self.integrator == FAST:
+            return fast3d.run(self, theta)
+        return fast3d.run_reference(self, theta)
 
     @staticmethod
     def _check_model(model) -> None:
@@ -44,10 +67,18 @@ class Tracker3D(Tracker):
                 return free
             z, ev, its = model.newton(free.chart, np.array(free.z), theta,
                                       max_iter=WARM_MAX_ITER)
+        elif self.integrator == FAST:
+            return self._checked(theta, fast3d.warm_pose(model, self.bundles, theta, last,
+                                                         self.previous))
         else:
             z0 = np.array(last.z) + (theta - last.theta) * np.array(last.dz_dtheta)
             z, ev, its = model.newton(last.chart, z0, theta, max_iter=WARM_MAX_ITER)
-        pose = model.pose(theta, z, ev, its)
+        return self._checked(theta, model.pose(theta, z, ev, its))
+
+    def _checked(self, theta: float, pose: Pose3) -> Pose3:
+        """Return the wrapped ``pose``, or the free strand where its arc turned negative."""
+        model = self.model
+        tol = free3d.GAP_TOL * model.profile.l0
         if pose.sigma_b < pose.sigma_a:
             free, g = free3d.straight(model, theta)
             if g >= -tol:
@@ -75,13 +106,45 @@ class Tracker3D(Tracker):
         return Sample(pose, theta, pose.moment_arm, pose.line_of_action_moment_arm, rate, cold,
                       transition)
 
-    @staticmethod
-    def _second_point(last: Pose3 | None) -> None:
-        """Return None: the spatial warm step predicts linearly, from ``last`` alone."""
-        return None
+    def _second_point(self, last: Pose3 | None) -> tuple | None:
+        """
+        Return the pose before the next one, for the compiled step's Hermite predictor.
+
+        (theta, z, dz/dtheta) of ``last`` when it was wrapped, on 'fast'; None otherwise: the
+        reference warm step predicts linearly, from the last pose alone.
+        """
+        if self.integrator != FAST or last is None or not last.in_contact:
+            return None
+        return (last.theta, np.array(last.z), np.array(last.dz_dtheta))
 
     @staticmethod
     def _values(smp: Sample) -> tuple:
         p = smp.pose
         return (p.length, smp.length_rate, smp.moment_arm, smp.line_of_action_moment_arm,
                 p.strain, p.residual)
+
+
+def warm_up() -> None:
+    """
+    Run every compiled function of the 3-D path once (compiles them with numba).
+
+    A strand over a sphere and over an oblique circular cylinder, each across its lift-off,
+    through the per-sample warm step and the compiled loop (``tools.compile``).
+    """
+    from .drive import JointDrive
+    from .surfaces import Cylinder, Sphere
+    from ..thickness import curved_parabola
+
+    axis = np.array([0.15, 0.1, -1.0]) / math.sqrt(1.0325)
+    ref = np.array([0.0, -1.0, 0.0]) + 0.0984135662610246 * axis  # made perpendicular to it
+    drive = JointDrive([0.02, 0.045, 0.012], [-0.015, 0.0, -0.004], axis, 0.11, 0.005, 0.01,
+                       ref / np.linalg.norm(ref))
+    prof = curved_parabola(0.006, 0.65, 0.16, 0.3)
+    theta = np.arange(-0.2, 2.0, 0.05)
+    for surface, hint in ((Sphere([0.0, 0.0, 0.003], 0.03), None),
+                          (Cylinder([0.0, 0.0, 0.0], [0.0, 0.6, 0.8], 0.03), [0.0, 0.0, 1.0])):
+        model = Model3D(surface, prof, drive, wrap_axis=hint)
+        tracker = Tracker3D(model, integrator='fast')
+        for th in theta[:3]:
+            tracker.try_update(th)
+        tracker.run(theta[3:])
