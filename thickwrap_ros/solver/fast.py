@@ -168,7 +168,7 @@ def humerus_wrap(surf, prof, fixed, drive, theta, z, max_wrap):
 
 
 @jit
-def _max_abs(g):
+def max_abs(g):
     """Return max |g_k|, infinite when any g_k is not finite."""
     m = 0.0
     for k in range(g.shape[0]):
@@ -198,7 +198,7 @@ def newton_of(surf, prof, fixed, drive, theta, z0, settings):
     ev = humerus_constraints(surf, prof, fixed, drive, theta, z, ns.max_wrap)
     if ev.status != WRAP_OK:
         return _newton(NEWTON_BAD_START, ev.status, z, ev)
-    norm = _max_abs(ev.g)
+    norm = max_abs(ev.g)
     rhs = np.empty((4, 1))
     for it in range(1, ns.max_iter + 1):
         if norm <= ns.tol:
@@ -209,13 +209,13 @@ def newton_of(surf, prof, fixed, drive, theta, z0, settings):
             dz = solve_small(ev.G_z, rhs)[:, 0]
         except Exception:  # noqa: BLE001 - numba catches Exception only; this is ZeroDivisionError
             return _newton(NEWTON_SINGULAR, it, z, ev)
-        if not math.isfinite(_max_abs(dz)):
+        if not math.isfinite(max_abs(dz)):
             return _newton(NEWTON_SINGULAR, it, z, ev)
         step = 1.0
         while True:
             zt = z + step * dz
             evt = humerus_constraints(surf, prof, fixed, drive, theta, zt, ns.max_wrap)
-            nt = _max_abs(evt.g) if evt.status == WRAP_OK else math.inf
+            nt = max_abs(evt.g) if evt.status == WRAP_OK else math.inf
             if nt < norm or step < ns.min_damping:
                 break
             step *= 0.5

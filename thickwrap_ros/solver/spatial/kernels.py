@@ -33,6 +33,7 @@ import math
 
 import numpy as np
 
+from ..fast import max_abs
 from ..jit import jit, jit_inline
 from ..kernel import FixedStep, solve_small
 from ..lean import _rotations
@@ -453,17 +454,6 @@ def evaluate(chart, prof, fixed, drive, z, theta, max_wrap, D, g, G_z, G_p):
 
 
 # ------------------------------------------------------------------------- Newton
-@jit
-def max_abs(g):
-    """Return max |g_k|, infinite when any g_k is not finite (``solve3d._norm``)."""
-    m = 0.0
-    for k in range(g.shape[0]):
-        if not math.isfinite(g[k]):
-            return math.inf
-        m = max(m, abs(g[k]))
-    return m
-
-
 @jit
 def newton(chart, prof, fixed, drive, theta, z0, settings, D):
     """
