@@ -83,6 +83,13 @@ class Feed:
             if pause:
                 time.sleep(pause)
 
+    def behind(self) -> int:
+        """Return how many samples were sent after the newest answered one."""
+        if not self.states:
+            return self.k
+        st = self.states[-1].header.stamp
+        return self.k - 1 - (st.sec * 1000 + st.nanosec // 1_000_000 - 100_000)
+
     def settle(self, expected):
         """
         Send trailers until received + lost reaches ``expected`` plus the trailers.
@@ -210,16 +217,21 @@ def test_a_node_throttled_by_a_cpu_hog_answers_the_newest_and_counts_the_stale()
         feed.send(LEAD_IN, pause=0.01)
         assert feed.spin_until(lambda: feed.counts().get('answered') == LEAD_IN, 60.0), \
             feed.counts()
-        # the node on one core at a low priority (nice 10), beside a busy process on that core:
-        # it gets about a tenth of the core, less than a 1 kHz stream needs
+        # the node on one core at a low priority (nice 15), beside a busy process on that core:
+        # it gets a few per cent of the core, less than a 1 kHz stream needs; the stream goes
+        # on until the node is more than twice max_sample_age behind (however fast this
+        # process sends on a loaded machine), 30 s of samples at the most
         tasks = [int(t) for t in os.listdir(f'/proc/{feed.proc.pid}/task')]
         with Hog(1, {0}):
             for tid in tasks:
                 os.sched_setaffinity(tid, {0})
-                os.setpriority(os.PRIO_PROCESS, tid, 10)
-            for _ in range(4):  # 4 s at 1 kHz
-                feed.send(1000, pause=0.001)
-                rclpy.spin_once(feed.peer, timeout_sec=0.0)
+                os.setpriority(os.PRIO_PROCESS, tid, 15)
+            for _ in range(60):
+                feed.send(500, pause=0.001)
+                feed.spin_until(lambda: False, 0.05)
+                if feed.behind() > 400:  # samples of 1 ms
+                    break
+            feed.send(1000, pause=0.001)
         for tid in tasks:
             os.sched_setaffinity(tid, set(range(os.cpu_count())))
             try:
