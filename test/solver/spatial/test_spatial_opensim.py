@@ -16,18 +16,16 @@ import numpy as np
 import pytest
 from spatial_cases import unit
 
+from thickwrap_ros.calibration.osim_target import import_opensim
 from thickwrap_ros.solver.spatial.drive import JointDrive
 from thickwrap_ros.solver.spatial.solve3d import Model3D
 from thickwrap_ros.solver.spatial.surfaces import Cylinder, Sphere
 from thickwrap_ros.solver.spatial.tracker3d import Tracker3D
 from thickwrap_ros.solver.thickness import constant
 
-try:
-    from thickwrap_ros.calibration.osim_target import import_opensim
-
-    osim = import_opensim()
-except ImportError:  # pragma: no cover - scripts/test.sh installs it
-    pytest.skip('opensim: pip install -r requirements-opensim.txt', allow_module_level=True)
+# scripts/test.sh installs it; the pure tier runs without
+pytest.importorskip('opensim', reason='opensim: pip install -r requirements-opensim.txt')
+osim = import_opensim()
 
 REL = 1e-6
 
