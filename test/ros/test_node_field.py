@@ -589,6 +589,47 @@ def test_the_executables_leave_signals_to_python_not_to_rclpy():
     assert out.stdout.split() == ['NO', 'True', 'True']
 
 
+SIGNAL_IN_EXECUTOR_INIT = """
+import gc, os, signal, sys
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from thickwrap_ros.ros import init as ros_init
+
+
+class Interrupted(SingleThreadedExecutor):
+    def __init__(self):
+        os.kill(os.getpid(), signal.SIGINT)  # raised at the next bytecode, inside __init__
+        super().__init__()
+
+
+ros_init.init()
+node = rclpy.create_node('held')
+if sys.argv[1] == 'held':
+    ros_init.SingleThreadedExecutor = Interrupted
+    build = ros_init.executor
+else:
+    build = lambda node: Interrupted().add_node(node)
+try:
+    build(node)
+    print('no interrupt')
+except KeyboardInterrupt:
+    print('interrupted')
+gc.collect()
+node.destroy_node()
+rclpy.try_shutdown()
+"""
+
+
+@pytest.mark.parametrize('mode', ['held', 'plain'])
+def test_a_signal_while_the_executor_is_built_is_raised_once_it_is_whole(mode):
+    """A signal inside Executor.__init__: held, it is raised after; plain, __del__ fails."""
+    out = run_to_exit(['python3', '-c', SIGNAL_IN_EXECUTOR_INIT, mode], timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ['interrupted'], out.stdout
+    # the plain construction shows what the hold prevents, so this test can tell them apart
+    assert ('Exception ignored' in out.stderr) == (mode == 'plain'), out.stderr
+
+
 def test_a_signal_while_streaming_at_1_khz_always_ends_the_node_cleanly():
     """SIGINT or SIGTERM at any moment of a 1 kHz stream, two muscles: exit 0, no crash."""
     path = os.path.join(ROOT, 'config', 'shoulder.yaml')

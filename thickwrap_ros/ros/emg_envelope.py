@@ -23,7 +23,7 @@ import math
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, QoSProfile
 from sensor_msgs.msg import JointState
@@ -126,9 +126,7 @@ def main(args=None) -> int:
     code = 0
     try:
         node = EMGEnvelope()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
+        ros_init.executor(node).spin()
     except ConfigError as exc:
         print(f'{NODE}: invalid parameter: {exc}', file=sys.stderr)
         code = 2

@@ -17,6 +17,7 @@ import signal
 import sys
 
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from ..model.model_file import yaml_syntax_error
@@ -24,11 +25,42 @@ from ..model.model_file import yaml_syntax_error
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
+#: While True, a signal is noted in ``_pending`` instead of raised (``executor``).
+_held = False
+_pending = False
+
+
 def _interrupt(signum, frame):
     """Raise KeyboardInterrupt once; a second signal ends the process at once."""
+    global _pending
     for sig in SIGNALS:
         signal.signal(sig, signal.SIG_DFL)
+    if _held:
+        _pending = True
+        return
     raise KeyboardInterrupt
+
+
+def executor(node) -> SingleThreadedExecutor:
+    """
+    A SingleThreadedExecutor serving ``node``, built with SIGINT and SIGTERM held.
+
+    rclpy's ``Executor.__del__`` reads attributes that its ``__init__`` sets one by one: a
+    KeyboardInterrupt raised in between leaves an executor whose collection prints a
+    traceback at exit. A signal that arrives meanwhile is raised as KeyboardInterrupt once
+    the executor is whole and serves the node.
+    """
+    global _held, _pending
+    _held = True
+    try:
+        ex = SingleThreadedExecutor()
+        ex.add_node(node)
+    finally:
+        _held = False
+    if _pending:
+        _pending = False
+        raise KeyboardInterrupt
+    return ex
 
 
 def init(args=None) -> None:

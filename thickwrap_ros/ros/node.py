@@ -44,7 +44,7 @@ import rclpy
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, QoSProfile
 from sensor_msgs.msg import JointState
@@ -727,8 +727,7 @@ def spin_until_signal(node: Node) -> None:
     On the way out the executor thread is woken by a guard condition of the node and joined
     before the executor shuts down, so no thread is left in an rcl call.
     """
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    executor = ros_init.executor(node)
     stop, done = threading.Event(), threading.Event()
     wake = node.create_guard_condition(lambda: None)
 

@@ -280,8 +280,9 @@ def main(args=None) -> int:
     code = 0
     try:
         node = AbductionSource()
+        executor = ros_init.executor(node)
         while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
         if node.done:  # let the reliable subscribers take the last samples before leaving
             node.js_pub.wait_for_all_acked(Duration(seconds=2.0))
     except (KeyboardInterrupt, ExternalShutdownException):
