@@ -43,7 +43,7 @@ def _interrupt(signum, frame):
 
 def executor(node) -> SingleThreadedExecutor:
     """
-    A SingleThreadedExecutor serving ``node``, built with SIGINT and SIGTERM held.
+    Build a SingleThreadedExecutor serving ``node``, with SIGINT and SIGTERM held.
 
     rclpy's ``Executor.__del__`` reads attributes that its ``__init__`` sets one by one: a
     KeyboardInterrupt raised in between leaves an executor whose collection prints a
