@@ -161,9 +161,6 @@ def stop(proc):
         ([*THESIS_ARGS, '-p', 'deltoid.profile:=wedge'], 'deltoid.profile'),
         ([*THESIS_ARGS, '-p', 'integrator:=bogus'], 'integrator'),
         ([*THESIS_ARGS, '-p', 'max_joint_velocity:=0'], 'max_joint_velocity'),
-        # a 3-D model file: sweep solves it, the node refuses it by its muscle
-        (['--params-file', os.path.join(ROOT, 'config', 'shoulder_3d.yaml')],
-         'middle_deltoid: a 3-D muscle'),
     ],
 )
 def test_bad_start_value_exits_2_naming_it(extra, name):
@@ -671,7 +668,7 @@ def test_a_joint_axis_that_makes_the_model_3d_is_refused_at_runtime(live):
     node, peer = live
     res = set_remote(peer, [Parameter('joint.axis', value=[0.0, 0.0, 1.0])])[0]
     assert not res.successful
-    assert 'a 3-D muscle' in res.reason and 'planar model files only' in res.reason
+    assert 'makes it a 3-D muscle' in res.reason and 'restart it' in res.reason
     assert tuple(node.model.joint.axis) == (0.0, 0.0, -1.0)  # the model as it was
 
 

@@ -5,14 +5,16 @@ Three curves against the humerus angle theta, for the review recording's
 moment-arm-against-angle view:
 
 - ``moment_arm``: the thick muscle's power-consistent arm r = -dl/dtheta, from the
-  velocity-level solution of the constraints Eq. (6.33)-(6.36) (``Tracker``);
+  velocity-level solution of the constraints Eq. (6.33)-(6.36) (``Tracker``; in 3-D the
+  ``Tracker3D``'s, Eq. 6.45);
 - ``line_of_action``: the lever of the free line B -> I about J
   (``tracker.line_of_action_moment_arm``);
-- ``thin_string``: -dl/dtheta of a thin, inextensible string on the same geometry: the
-  deltoid parabola of Eq. (6.52) with b0 = bmax = 0 and nu = 0, where both arms coincide.
+- ``thin_string``: -dl/dtheta of a thin, inextensible string on the same geometry
+  (``MuscleSpec.thin``: b = 0 and nu = 0), where both arms coincide.
 
-A sweep is a ``Tracker`` run from ``min_angle`` to ``max_angle``; an angle where a solve
-fails is NaN, so a drawing breaks the curve there instead of bridging the gap.
+A sweep is the muscle's tracker (``MuscleSpec.tracker``) run from ``min_angle`` to
+``max_angle``; an angle where a solve fails is NaN, so a drawing breaks the curve there
+instead of bridging the gap.
 """
 
 from __future__ import annotations
@@ -21,9 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..solver.pose import Model
-from ..solver.thickness import deltoid_parabola
-from ..solver.tracker import OK, Tracker
+from ..solver.tracker import OK
 
 #: Angles of a default sweep (about 0.01 rad apart over the deltoid's range).
 DEFAULT_POINTS = 197
@@ -38,15 +38,8 @@ class Curves(NamedTuple):
     thin_string: np.ndarray
 
 
-def thin_string_model(model: Model) -> Model:
-    """Return the same surface, drive and l0 with zero thickness and no lateral contraction."""
-    l0 = model.profile.l0
-    return Model(model.surface, deltoid_parabola(0.0, 0.0, l0, 0.0), model.drive)
-
-
-def sweep(model: Model, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(-dl/dtheta, line-of-action arm) of ``model`` along the angles ``theta``, NaN on failure."""
-    tracker = Tracker(model)
+def sweep(tracker, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(-dl/dtheta, line-of-action arm) of a tracker along the angles ``theta``, NaN on failure."""
     r = np.full(len(theta), np.nan)
     loa = np.full(len(theta), np.nan)
     for k, th in enumerate(theta):
@@ -62,7 +55,6 @@ def characteristic_curves(cfg, n: int = DEFAULT_POINTS) -> Curves:
     if n < 2:
         raise ValueError(f'a sweep needs at least 2 angles, got n={n}')
     theta = np.linspace(cfg.min_angle, cfg.max_angle, n)
-    model = cfg.model()
-    r, loa = sweep(model, theta)
-    thin, _ = sweep(thin_string_model(model), theta)
+    r, loa = sweep(cfg.tracker(), theta)
+    thin, _ = sweep(cfg.thin().tracker(), theta)
     return Curves(theta, r, loa, thin)

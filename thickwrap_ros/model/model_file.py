@@ -83,7 +83,7 @@ from ..solver.drives import HumerusDrive
 from ..solver.muscle import HillParameters
 from ..solver.outline import DEFAULT_SMOOTHING, Outline, OutlineError
 from ..solver.pose import Model
-from ..solver.spatial.tracker3d import Tracker3D
+from ..solver.spatial.tracker3d import integrator_of, Tracker3D
 from ..solver.surface import Ellipse, Surface
 from ..solver.thickness import cone, constant, curved_parabola, deltoid_parabola, Profile
 from ..solver.tracker import Tracker
@@ -410,10 +410,11 @@ class MuscleSpec:
 
         A 3-D muscle's is the ``Tracker3D``.
         """
-        kind = Tracker3D if self.spatial else Tracker
-        return kind(
-            self.model(integrator), min_angle=self.joint.min_angle, max_angle=self.joint.max_angle
-        )
+        j = self.joint
+        if self.spatial:
+            return Tracker3D(self.model(integrator), min_angle=j.min_angle, max_angle=j.max_angle,
+                             integrator=integrator_of(integrator))
+        return Tracker(self.model(integrator), min_angle=j.min_angle, max_angle=j.max_angle)
 
     def channel(
         self, integrator: str = 'auto', max_joint_velocity: float = MAX_JOINT_VELOCITY
@@ -425,6 +426,7 @@ class MuscleSpec:
             self.joint.min_angle,
             self.joint.max_angle,
             max_joint_velocity,
+            integrator,
         )
 
     def block(self) -> dict:

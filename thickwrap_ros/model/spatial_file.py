@@ -39,6 +39,7 @@ import numpy as np
 from .schema import PLANAR_AXIS, PLANAR_REFERENCE, SPATIAL_SHAPES
 from .spec import ConfigError
 from ..solver.spatial.drive import JointDrive, REFERENCE_TOL
+from ..solver.spatial.mesh import surface_mesh
 from ..solver.spatial.solve3d import Model3D
 from ..solver.spatial.surfaces import (
     Cylinder, EllipticCylinder, PERPENDICULAR_TOL, Sphere, SurfaceError, UNIT_TOL,
@@ -149,6 +150,17 @@ def model(m, profile) -> Model3D:
         raise ConfigError(f'{m.name}: {exc}') from None
 
 
+def bone_mesh(m, n: int = 9) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Return the mesh (vertices [m], triangles, normals) of a 3-D muscle's surface, to draw.
+
+    A cylinder covers the origin and the insertion at n angles over the joint's range.
+    """
+    d, j = drive(m), m.joint
+    points = [d.origin, *(d.insertion(th) for th in np.linspace(j.min_angle, j.max_angle, n))]
+    return surface_mesh(surface(m.surface), points)
+
+
 def clearance(m, theta: float) -> tuple[float, float]:
     """Return the signed distances of O and of I(theta) from the surface [m]."""
     surf, d = surface(m.surface), drive(m)
@@ -169,6 +181,23 @@ def check_geometry(m, angles) -> None:
                 f'{m.insertion_offset} and {n}.insertion_axial = {m.insertion_axial} puts the '
                 f'insertion inside the surface {s!r} at theta = {th:.3f} rad'
             )
+
+
+def require_same_kind(old, new, tool: str) -> None:
+    """
+    Refuse (ConfigError naming them) muscles of ``new`` that are 3-D where ``old``'s are planar.
+
+    Or the reverse: a running ``tool`` keeps each muscle planar or 3-D as it started (its
+    recording's bone and views are drawn at start).
+    """
+    was = {m.name: m.spatial for m in old}
+    changed = [m for m in new if m.name in was and m.spatial != was[m.name]]
+    if changed:
+        m = changed[0]
+        kind = 'a 3-D muscle (a 3-D surface, joint axis or point)' if m.spatial else 'planar'
+        raise ConfigError(
+            f'{", ".join(c.name for c in changed)}: the change makes it {kind}; {tool} keeps '
+            'a model planar or 3-D as it started: restart it with the new model file')
 
 
 def require_planar(muscles, tool: str) -> None:

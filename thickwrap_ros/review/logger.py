@@ -43,7 +43,8 @@ API for the node::
   ``message`` the status message ('' when OK); ``values`` a tuple of floats in the order of
   :data:`FIELDS` for an OK sample, ``None`` otherwise.
 - ``contour``: the (3, n, 2) array of ``Model.contour`` (centerline, outer, inner boundary)
-  [m], the joint centre J and the insertion I (x, y) [m].
+  [m], the joint centre J and the insertion I (x, y) [m]; for a 3-D muscle the (3, n, 3)
+  array of ``Model3D.contour`` and J, I as (x, y, z).
 - ``emg``: arrays of n EMG sample times [s] and the muscle's raw EMG [V], envelope [V]
   and activation there (``model.emg_input``), for a muscle that maps an EMG channel.
 - ``counts``: the counters of an input topic (``model.input_counts``) at stamp ``t``.
@@ -66,7 +67,10 @@ Entities (timeline ``stamp``, the input stamps):
   and at shutdown), e.g. ``inputs/joint_states/lost``;
 - ``shoulder/...`` (``LineStrips3D``, ``Points3D`` at z = 0, metres in the model frame, y up):
   ``bone``, ``joint`` (static), ``<muscle>/origin`` (static), ``<muscle>/outline``,
-  ``centerline``, ``humerus`` (J -> I), ``insertion`` at the contour rate;
+  ``centerline``, ``humerus`` (J -> I), ``insertion`` at the contour rate; in a 3-D model
+  the points are where they are, ``bone`` is the surface's ``Mesh3D``
+  (``solver.spatial.mesh``) and ``<muscle>/band`` the strand's ``Mesh3D`` between its outer
+  and inner boundary, at the contour rate;
 - ``emg/{raw, envelope, activation}/<muscle>``: one scalar per EMG sample of an
   EMG-driven muscle, at the sample's time, each in a view of its own;
 - ``moment_arm_vs_angle/curves/<muscle>/{moment_arm, line_of_action, thin_string}``:
@@ -90,6 +94,7 @@ import numpy as np
 from .colours import colour
 from .paths import DEFAULT_MAX_MB, max_bytes
 from .threads import name_os_thread
+from ..model import spatial_file
 from ..solver.fields import NUMERIC_NAMES, numeric_values
 
 #: Order of ``values`` in :meth:`RerunLogger.sample`: every float output field, in the order
@@ -116,19 +121,31 @@ class _Block(NamedTuple):
     values: np.ndarray
 
 
+def _xyz(p) -> tuple:
+    """Return a point of two or three components as (x, y, z) floats (two mean z = 0)."""
+    return tuple(float(v) for v in p) if len(p) == 3 else (float(p[0]), float(p[1]), 0.0)
+
+
 def header(path: str, configs, curves: dict, connect: str, max_size: int,
            file_batch_s: float = FILE_BATCH_S) -> dict:
     """Build the writer's first record: only Python built-ins, arrays as float64 bytes."""
     muscles = []
     for k, cfg in enumerate(configs):
         c = curves.get(cfg.name)
+        if cfg.spatial:
+            verts, tris, normals = spatial_file.bone_mesh(cfg)
+            bone = {'bone': verts.tolist(), 'bone_triangles': tris.tolist(),
+                    'bone_normals': normals.tolist()}
+        else:
+            bone = {'bone': [[float(x), float(y)] for x, y in cfg.surface.build().curve(181)]}
         muscles.append({
             'name': cfg.name,
             'colour': list(colour(k)),
-            'origin': [float(v) for v in cfg.origin],
-            'joint_centre': [float(v) for v in cfg.joint.centre],
+            'origin': list(_xyz(cfg.origin)),
+            'joint_centre': list(_xyz(cfg.joint.centre)),
             'joint_to_insertion': math.hypot(cfg.insertion_distance, cfg.insertion_offset),
-            'bone': [[float(x), float(y)] for x, y in cfg.surface.build().curve(181)],
+            'spatial': bool(cfg.spatial),
+            **bone,
             'bmax': float(cfg.profile.max_half_thickness()),
             'min_angle': float(cfg.joint.min_angle),
             'max_angle': float(cfg.joint.max_angle),
@@ -359,12 +376,13 @@ class RerunLogger:
         cont = {m: [] for m in self._muscles}
         for _ in range(n):
             muscle, t, c, j, ins = self._contours.popleft()
-            c = np.ascontiguousarray(c, dtype='<f8')
-            if muscle in cont and c.ndim == 3 and c.shape[0] == 3 and c.shape[2] == 2:
-                cont[muscle].append((
-                    float(t), int(c.shape[1]), c.tobytes(),
-                    (float(j[0]), float(j[1])), (float(ins[0]), float(ins[1])),
-                ))
+            c = np.asarray(c, dtype='<f8')
+            if muscle in cont and c.ndim == 3 and c.shape[0] == 3 and c.shape[2] in (2, 3):
+                if c.shape[2] == 2:  # planar: z = 0
+                    c = np.concatenate([c, np.zeros(c.shape[:2] + (1,))], axis=2)
+                cont[muscle].append((float(t), int(c.shape[1]),
+                                     np.ascontiguousarray(c, dtype='<f8').tobytes(),
+                                     _xyz(j), _xyz(ins)))
         for m, items in cont.items():
             if items:
                 self._send(('c', m, items))

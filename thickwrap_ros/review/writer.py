@@ -375,22 +375,30 @@ class Writer:
             joints[tuple(m['joint_centre'])] = m
         first = next(iter(self.muscles.values()))
         bone = np.asarray(first['bone'])
-        outline = np.c_[bone, np.zeros(len(bone))]
-        rec.log(f'{SHOULDER}/bone', rr.LineStrips3D([outline], colors=[(150, 150, 150)],
-                                                    radii=line, labels=['humeral head']),
-                static=True)
+        if first.get('bone_triangles'):
+            rec.log(f'{SHOULDER}/bone',
+                    rr.Mesh3D(vertex_positions=bone, triangle_indices=first['bone_triangles'],
+                              vertex_normals=first['bone_normals'],
+                              albedo_factor=(200, 200, 190, 120)), static=True)
+        else:
+            outline = np.c_[bone, np.zeros(len(bone))]
+            rec.log(f'{SHOULDER}/bone', rr.LineStrips3D([outline], colors=[(150, 150, 150)],
+                                                        radii=line, labels=['humeral head']),
+                    static=True)
         rec.log(
             f'{SHOULDER}/joint',
-            rr.Points3D([[j[0], j[1], 0.0] for j in joints], radii=dot,
+            rr.Points3D([list(j) for j in joints], radii=dot,
                         colors=[(40, 40, 40)], labels=['J'] * len(joints), show_labels=True),
             static=True,
         )
         for name, m in self.muscles.items():
             col = m['colour']
-            o = m['origin']
             rec.log(f'{SHOULDER}/{name}/origin',
-                    rr.Points3D([[o[0], o[1], 0.0]], radii=dot, colors=[col],
+                    rr.Points3D([m['origin']], radii=dot, colors=[col],
                                 labels=[f'O {name}'], show_labels=True), static=True)
+            if m.get('spatial'):
+                rec.log(f'{SHOULDER}/{name}/band',
+                        rr.Mesh3D.from_fields(albedo_factor=(*col[:3], 160)), static=True)
             rec.log(f'{SHOULDER}/{name}/outline',
                     rr.LineStrips3D.from_fields(colors=[col], radii=line), static=True)
             rec.log(f'{SHOULDER}/{name}/centerline',
@@ -607,15 +615,15 @@ class Writer:
         stamps = np.array([it[0] for it in items], dtype=float)
         outlines, centres, humeri, insertions = [], [], [], []
         for _, n, data, joint, ins in items:
-            c = np.frombuffer(data, dtype='<f8').reshape(3, n, 2)
-            z = np.zeros((n, 1))
-            outer, inner = np.hstack([c[1], z]), np.hstack([c[2], z])
-            outlines.append(np.vstack([outer, inner[::-1], outer[:1]]))
-            centres.append(np.hstack([c[0], z]))
-            humeri.append([[joint[0], joint[1], 0.0], [ins[0], ins[1], 0.0]])
-            insertions.append([ins[0], ins[1], 0.0])
+            c = np.frombuffer(data, dtype='<f8').reshape(3, n, 3)
+            outlines.append(np.vstack([c[1], c[2][::-1], c[1][:1]]))
+            centres.append(c[0])
+            humeri.append([joint, ins])
+            insertions.append(ins)
         times = [rr.TimeColumn(TIMELINE, timestamp=stamps)]
         base = f'{SHOULDER}/{muscle}'
+        if self.muscles[muscle].get('spatial'):
+            self._send_band(rec, base, times, items)
         rec.send_columns(f'{base}/outline', indexes=times,
                          columns=rr.LineStrips3D.columns(strips=outlines))
         rec.send_columns(f'{base}/centerline', indexes=times,
@@ -624,6 +632,24 @@ class Writer:
                          columns=rr.LineStrips3D.columns(strips=humeri))
         rec.send_columns(f'{base}/insertion', indexes=times,
                          columns=rr.Points3D.columns(positions=np.array(insertions)))
+
+    def _send_band(self, rec, base: str, times, items) -> None:
+        """Log the strand as a band: two triangles per step between outer and inner boundary."""
+        rr = self._rr
+        verts, tris = [], []
+        for _, n, data, _, _ in items:
+            c = np.frombuffer(data, dtype='<f8').reshape(3, n, 3)
+            verts.append(np.concatenate([c[1], c[2]]))  # outer 0..n-1, inner n..2n-1
+            k = np.arange(n - 1, dtype=np.uint32)
+            tris.append(np.concatenate([np.stack([k, k + 1, k + n], axis=1),
+                                        np.stack([k + 1, k + 1 + n, k + n], axis=1)]))
+        columns = [
+            *rr.Mesh3D.columns(vertex_positions=np.concatenate(verts)).partition(
+                [len(v) for v in verts]),
+            *rr.Mesh3D.columns(triangle_indices=np.concatenate(tris)).partition(
+                [len(t) for t in tris]),
+        ]
+        rec.send_columns(f'{base}/band', indexes=times, columns=columns)
 
     def close(self) -> None:
         if self.rec is not None:

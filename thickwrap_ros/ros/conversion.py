@@ -23,6 +23,7 @@ import struct
 from typing import NamedTuple
 
 from geometry_msgs.msg import Point
+import numpy as np
 from sensor_msgs.msg import JointState
 from thickwrap_msgs.msg import MuscleContour, MuscleState
 from visualization_msgs.msg import Marker, MarkerArray
@@ -210,19 +211,25 @@ def torque_bytes(frame_id: str, joint_name: str) -> TorqueBytes:
 
 
 def points(xy) -> list:
-    """Return geometry_msgs/Point (z = 0) for an (n, 2) array of x, y [m]."""
-    xy = xy.tolist() if hasattr(xy, 'tolist') else [(float(x), float(y)) for x, y in xy]
-    return [Point(x=x, y=y) for x, y in xy]
+    """Return geometry_msgs/Point for points of two (z = 0) or three components [m]."""
+    xy = xy.tolist() if hasattr(xy, 'tolist') else [tuple(map(float, p)) for p in xy]
+    return [Point(x=p[0], y=p[1], z=p[2]) if len(p) == 3 else Point(x=p[0], y=p[1])
+            for p in xy]
 
 
 def to_contour(stamp, frame_id: str, name: str, contour) -> MuscleContour:
-    """Build a MuscleContour from a (3, n, 2) contour (centerline, outer, inner) [m]."""
+    """Build a MuscleContour from a (3, n, 2) or (3, n, 3) contour (centerline, outer, inner)."""
     msg = MuscleContour()
     msg.header.stamp.sec, msg.header.stamp.nanosec = stamp.sec, stamp.nanosec
     msg.header.frame_id = frame_id
     msg.name = name
     msg.centerline, msg.outer_boundary, msg.inner_boundary = (points(c) for c in contour)
     return msg
+
+
+def bone_triangles(vertices, triangles) -> list:
+    """Return a mesh's triangles as the Points of a TRIANGLE_LIST marker (three per face)."""
+    return points(np.asarray(vertices)[np.asarray(triangles)].reshape(-1, 3))
 
 
 #: Line width of the outlines and the humerus, and the text height [m].
@@ -250,19 +257,23 @@ def _marker(header, ns: str, marker_id: int, kind: int, rgb, points=()) -> Marke
     return mk
 
 
-def to_markers(header, bone_outline, muscles) -> MarkerArray:
+def to_markers(header, bone_outline, muscles, bone_kind: int = Marker.LINE_STRIP) -> MarkerArray:
     """
     Build the node's RViz scene: the bone, and per muscle its outline, humerus and lever.
 
     ``bone_outline`` is an (n, 2) closed curve [m] (or its ``points``, built once by the
-    caller); ``muscles`` is a sequence of
+    caller), or with ``bone_kind`` TRIANGLE_LIST a 3-D surface's triangles, three points
+    each (``bone_triangles``); ``muscles`` is a sequence of
     ``(index, contour_msg, joint_centre, insertion, moment_arm)``. Every marker has a stable
     ``ns`` and ``id``: ``bone``/0; ``humerus``/index (J -> I); ``<muscle>``/0 the closed
     outline in the muscle's colour and ``<muscle>``/1 a text with its moment arm at I.
     """
     arr = MarkerArray()
     bone = bone_outline if isinstance(bone_outline, list) else points(bone_outline)
-    arr.markers.append(_marker(header, 'bone', 0, Marker.LINE_STRIP, (0.85, 0.82, 0.75), bone))
+    mk = _marker(header, 'bone', 0, bone_kind, (0.85, 0.82, 0.75), bone)
+    if bone_kind == Marker.TRIANGLE_LIST:
+        mk.scale.x = mk.scale.y = mk.scale.z = 1.0  # the points are the triangles' corners
+    arr.markers.append(mk)
     for index, contour, j, i, moment_arm in muscles:
         rgb = colour(index)
         arr.markers.append(
@@ -277,6 +288,7 @@ def to_markers(header, bone_outline, muscles) -> MarkerArray:
         text = _marker(header, contour.name, 1, Marker.TEXT_VIEW_FACING, rgb)
         text.scale.z = TEXT_HEIGHT
         text.pose.position.x, text.pose.position.y = float(i[0]), float(i[1])
+        text.pose.position.z = float(i[2]) if len(i) == 3 else 0.0
         text.text = f'{contour.name}: moment arm {100.0 * moment_arm:.2f} cm'
         arr.markers.append(text)
     return arr

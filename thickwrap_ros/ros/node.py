@@ -50,7 +50,7 @@ from rclpy.qos import qos_profile_sensor_data, QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from thickwrap_msgs.msg import EMG, MuscleContour, MuscleState
-from visualization_msgs.msg import MarkerArray
+from visualization_msgs.msg import Marker, MarkerArray
 
 from . import conversion, init as ros_init, parameters
 from .sample_reader import SampleReader
@@ -67,6 +67,7 @@ from ..solver import jit, kernels
 from ..solver.channel import Reading, Status
 from ..solver.fast_channel import FastChannel
 from ..solver.pose import SolveError
+from ..solver.spatial import tracker3d
 
 #: JointState queue: one second at 1 kHz, so that a stream survives a machine's freezes.
 JOINT_STATE_DEPTH = 1000
@@ -109,11 +110,6 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self.fqn = self.get_fully_qualified_name()
-        if kernels.pending():
-            self.get_logger().info(
-                'compiling solver kernels (first start after an install; about '
-                f'{kernels.estimate_s():.0f} s; python -m thickwrap_ros compile does it ahead)'
-            )
         defaults = load_parameters(default_config_path())
         p = {n: parameters.declare(self, n, s, s.default) for n, s in NODE_PARAMS.items()}
         self.frame_id = p['frame_id']
@@ -123,7 +119,8 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
         self.integrator = p['integrator']
         self.max_sample_age = p['max_sample_age']
         self.model = self._declare_model(defaults)
-        spatial_file.require_planar(self.model.muscles, NODE_NAME)
+        self._compile(any(not m.spatial for m in self.model.muscles),
+                      any(m.spatial for m in self.model.muscles))
         self.muscles: dict[str, MuscleIO] = {
             m.name: MuscleIO(self, m, self._channel(m)) for m in self.model.muscles
         }
@@ -170,6 +167,23 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
             f'ready: muscles {list(self.muscles)}, joint {self.model.joint.name!r} on '
             f'{self.reader.subscription.topic_name}'
         )
+
+    def _compile(self, planar: bool, spatial: bool) -> None:
+        """
+        Say when the kernels of the model's solvers must be compiled first; compile the 3-D ones.
+
+        The planar kernels compile in the channels' warm-up (``_channel``); the 3-D solver's
+        in ``tracker3d.warm_up``, which reaches all of them.
+        """
+        if not kernels.pending(planar, spatial):
+            return
+        self.get_logger().info(
+            'compiling solver kernels (first start after an install; about '
+            f'{kernels.estimate_s(planar, spatial):.0f} s; python -m thickwrap_ros compile '
+            'does it ahead)'
+        )
+        if kernels.pending(planar=False, spatial=spatial):
+            tracker3d.warm_up()
 
     def _declare_model(self, defaults: dict) -> ModelFile:
         """
@@ -391,7 +405,7 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
         if upd:
             try:
                 mf = model_file.from_flat({**current, **upd}, config_directory())
-                spatial_file.require_planar(mf.muscles, NODE_NAME)
+                spatial_file.require_same_kind(self.model.muscles, mf.muscles, NODE_NAME)
                 for m in mf.muscles:
                     if _geometry(m) != _geometry(self.model.muscle(m.name)):
                         check_solvable(m, self.integrator)
@@ -621,14 +635,24 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
                 t = stamp.sec + 1e-9 * stamp.nanosec
                 self.rerun.contour(mu.cfg.name, t, c, mu.cfg.joint.centre, pose.i)
         if scene and markers_wanted:
-            bone = next(iter(self.muscles.values())).channel.model.surface
-            self.markers_pub.publish(conversion.to_markers(header, self._bone_points(bone), scene))
+            first = next(iter(self.muscles.values()))
+            points, kind = self._bone_points(first.cfg, first.channel.model.surface)
+            self.markers_pub.publish(conversion.to_markers(header, points, scene, kind))
 
-    def _bone_points(self, surface) -> list:
-        """Return the bone outline as Points, built once per surface (which parameters change)."""
+    def _bone_points(self, cfg: MuscleSpec, surface) -> tuple[list, int]:
+        """
+        Return the bone's marker Points and type, built once per surface (parameters change it).
+
+        A planar bone is its outline (LINE_STRIP), a 3-D one its mesh (TRIANGLE_LIST).
+        """
         cached = self._bone_cache
         if cached is None or cached[0] is not surface:
-            cached = self._bone_cache = (surface, conversion.points(bone_outline(surface)))
+            if cfg.spatial:
+                verts, tris, _ = spatial_file.bone_mesh(cfg)
+                drawn = (conversion.bone_triangles(verts, tris), Marker.TRIANGLE_LIST)
+            else:
+                drawn = (conversion.points(bone_outline(surface)), Marker.LINE_STRIP)
+            cached = self._bone_cache = (surface, drawn)
         return cached[1]
 
     def _on_diagnostics(self) -> None:

@@ -30,11 +30,13 @@ from . import stream
 from .muscle import Activation, HillParameters, muscle_force
 from .pose import Model, Pose
 from .spatial.solve3d import Model3D
-from .spatial.tracker3d import Tracker3D
+from .spatial.tracker3d import integrator_of, Tracker3D
 from .tracker import BAD_INPUT, OK, OUT_OF_RANGE, Sample, Tracker
 
 #: Default largest joint speed accepted [rad/s]; faster input is BAD_INPUT.
 MAX_JOINT_VELOCITY = 50.0
+#: The warm-up's second angle, past mid-range [rad]: a warm step (a 1 kHz sample at 1 rad/s).
+WARM_UP_STEP = 1e-3
 
 
 class Status(enum.IntEnum):
@@ -109,11 +111,16 @@ class MuscleChannel:
         min_angle: float,
         max_angle: float,
         max_joint_velocity: float = MAX_JOINT_VELOCITY,
+        integrator: str = 'auto',
     ):
+        """``integrator``: the model file's choice, which picks a 3-D model's warm step."""
         if not (math.isfinite(max_joint_velocity) and max_joint_velocity > 0.0):
             raise ValueError(f'max_joint_velocity must be > 0, got {max_joint_velocity!r}')
-        kind = Tracker3D if isinstance(model, Model3D) else Tracker
-        self.tracker = kind(model, min_angle=min_angle, max_angle=max_angle)
+        if isinstance(model, Model3D):
+            self.tracker = Tracker3D(model, min_angle=min_angle, max_angle=max_angle,
+                                     integrator=integrator_of(integrator))
+        else:
+            self.tracker = Tracker(model, min_angle=min_angle, max_angle=max_angle)
         self.hill = hill
         self.max_joint_velocity = float(max_joint_velocity)
         self.activation = Activation(hill)
@@ -133,9 +140,11 @@ class MuscleChannel:
         self.last_theta = None
 
     def warm_up(self) -> None:
-        """Solve once mid-range (compiles the fast path), then forget it."""
+        """Solve mid-range and a step on (compiles the fast path's warm step), then forget it."""
         tr = self.tracker
-        tr.update(0.5 * (tr.min_angle + tr.max_angle))
+        mid = 0.5 * (tr.min_angle + tr.max_angle)
+        tr.update(mid)
+        tr.update(mid + WARM_UP_STEP)
         tr.reset()
 
     def step(self, t: float, theta: float, theta_dot: float | None, excitation: float,

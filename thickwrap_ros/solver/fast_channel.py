@@ -35,7 +35,7 @@ import numpy as np
 from . import jit, tracker as tracker_mod, wrap
 from .channel import MuscleChannel, Reading, Status
 from .fields import NUMERIC, NUMERIC_READING, Out
-from .pose import Pose
+from .pose import Model, Pose
 from .trajectory import answer, Limits, PoseRow, Solver, State
 
 #: Why the compiled call could not be built in this process (``warm_up``), or None.
@@ -46,7 +46,8 @@ CHUNK = 65536
 
 def compiled_ok(channel: MuscleChannel) -> bool:
     """Tell whether the channel's model runs on the compiled loop (shapes.COMPILED, humerus)."""
-    return jit.JIT and channel.model.compiled_newton and COMPILE_ERROR is None
+    model = channel.model
+    return jit.JIT and isinstance(model, Model) and model.compiled_newton and COMPILE_ERROR is None
 
 
 def settings(channel: MuscleChannel) -> tuple:

@@ -23,23 +23,23 @@ def load() -> list:
     return jit.KERNELS
 
 
-#: Kernels of the 3-D solver (by module name), which the node does not run yet: its start
-#: neither compiles them nor waits for them; ``compile`` fills them with the rest.
+#: Kernels of the 3-D solver (by module name): a node compiles them at start when its model
+#: has a 3-D muscle, and the others when it has a planar one; ``compile`` fills them all.
 SPATIAL = f'{__package__}.spatial.'
 
 
-def pending(every: bool = False) -> list[str]:
+def pending(planar: bool = True, spatial: bool = False) -> list[str]:
     """
     Return the kernels numba would have to compile now (empty: the cache is complete).
 
-    Those the node's start compiles (all but ``SPATIAL``'s), or ``every`` one (``compile``).
+    Those of the planar solver (all but ``SPATIAL``'s) and, or, those of the 3-D one.
     """
     if not jit.JIT:
         return []
     load()
-    return [n for n in jit.uncached() if every or not n.startswith(SPATIAL)]
+    return [n for n in jit.uncached() if (spatial if n.startswith(SPATIAL) else planar)]
 
 
-def estimate_s() -> float:
-    """Return the expected compile time of the pending kernels [s]."""
-    return COMPILE_ESTIMATE_S * len(pending()) / max(1, len(load()))
+def estimate_s(planar: bool = True, spatial: bool = False) -> float:
+    """Return the expected compile time of the pending kernels [s] (``pending``)."""
+    return COMPILE_ESTIMATE_S * len(pending(planar, spatial)) / max(1, len(load()))

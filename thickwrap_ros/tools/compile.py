@@ -84,7 +84,7 @@ def compile_all(config_dir: str | None = None, out=sys.stderr) -> int:
         print(f'solver kernels: numba is not installed or is disabled; nothing to compile '
               f'({where})', file=out)
         return 0
-    todo = kernels.pending(every=True)
+    todo = kernels.pending(spatial=True)
     if not todo:
         print(f'solver kernels: all {len(jit.KERNELS)} up to date in the cache ({where})',
               file=out)

@@ -288,7 +288,8 @@ class Model3D:
 
         if not pose.in_contact:
             e = np.asarray(pose.e_cb)
-            return free(pose.o, e, np.asarray(pose.e_pb), 0.0, pose.length, n_wrap + 2 * n_free)
+            return free(pose.o, e, np.asarray(pose.e_pb), 0.0, pose.length,
+                        n_wrap + 2 * n_free - 2)  # as many points as a wrapped one
         chart = pose.chart
         s_oa, sa, sb = pose.z[:3]
         T = pose.z[5] if chart.kind == EXTRUDED else 0.0

@@ -25,6 +25,7 @@ import numpy as np
 from . import fast3d, free3d
 from .solve3d import Model3D, OutOfRange3, Pose3
 from .surfaces import SurfaceError
+from .. import jit
 from ..pose import SolveError
 from ..tracker import BAD_INPUT, OK, OUT_OF_RANGE, SOLVER_FAILED  # noqa: F401 - re-exported
 from ..tracker import Sample, Tracker, WARM_MAX_ITER
@@ -32,6 +33,16 @@ from ..tracker import Sample, Tracker, WARM_MAX_ITER
 #: The warm step's integrators: scipy's DOP853 on the reference path, or compiled.
 REFERENCE, FAST = 'reference', 'fast'
 INTEGRATORS = (REFERENCE, FAST)
+
+
+def integrator_of(choice: str) -> str:
+    """
+    Return the 3-D warm step for a model file's ``integrator`` (the planar choice).
+
+    'reference' keeps the reference path; 'auto', 'lean' and 'fast' take the compiled step
+    where numba is available (``jit.JIT``).
+    """
+    return FAST if choice != REFERENCE and jit.JIT else REFERENCE
 
 
 class Tracker3D(Tracker):
