@@ -142,15 +142,6 @@ def test_moment_arms_3d_figure(save_figure):
 RIGID_SEGMENTS = 0.098408
 
 
-def test_process_refuses_a_3d_model_file_by_its_muscle():
-    from thickwrap_ros.model.spec import ConfigError
-    from thickwrap_ros.offline import process
-
-    with pytest.raises(ConfigError, match='middle_deltoid: a 3-D muscle.*sweep solves 3-D'):
-        process.settings(SHOULDER_3D)
-    assert process.settings(default_config_path('shoulder.yaml')).muscles  # planar: taken
-
-
 def test_fit_refuses_a_3d_model_file_by_its_muscle():
     from thickwrap_ros.calibration.problem import fit_model
     from thickwrap_ros.model.spec import ConfigError

@@ -27,7 +27,7 @@ import numpy as np
 from . import bag
 from .figures import figures
 from .summary import summary
-from ..model import emg_input, spatial_file
+from ..model import emg_input
 from ..model.model_file import MuscleSpec
 from ..model.presets import default_config_path, load_model, load_parameters, node_setting
 from ..model.spec import ConfigError
@@ -64,7 +64,6 @@ def settings(config: str | None = None) -> Settings:
                            node_setting(params, 'emg_convention'),
                            node_setting(params, 'emg_rate_hz'))
     mf = load_model(path)
-    spatial_file.require_planar(mf.muscles, 'process')
     return Settings(mf.muscles, joint_name=mf.joint.name, config_path=path, emg=source, **vals)
 
 
@@ -75,7 +74,7 @@ class MuscleResult:
 
     name: str
     columns: dict
-    contours: list  # (stamp [s], contour (3, n, 2), joint centre, insertion)
+    contours: list  # (stamp [s], contour (3, n, 2) or in 3-D (3, n, 3), joint centre, insertion)
     compiled: int = 0  # samples answered by the compiled kernel
     seconds: float = 0.0
 

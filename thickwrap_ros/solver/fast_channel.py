@@ -92,7 +92,7 @@ class Trajectory:
     compiled: np.ndarray  # bool: answered by the compiled loop
     poses: np.ndarray  # (n, PoseRow.SIZE) for the compiled samples
     others: dict  # k -> Pose of the OK samples the channel answered
-    o: tuple  # the muscle's origin, for the poses
+    o: tuple  # the muscle's origin, for the compiled samples' poses
 
     def column(self, name: str) -> np.ndarray:
         """Return the column of output field ``name`` (``fields.FIELDS``)."""
@@ -301,7 +301,7 @@ class FastChannel:
         out = Trajectory(
             np.zeros((n, len(NUMERIC))), np.zeros(n, np.uint8), np.zeros(n, bool),
             np.zeros(n, bool), np.full(n, '', dtype=object), np.zeros(n, bool),
-            np.zeros((n, PoseRow.SIZE)), {}, tuple(map(float, self.model.drive.o)),
+            np.zeros((n, PoseRow.SIZE)), {}, self._o if self._fast else (),
         )
         for lo in range(0, n, chunk):
             hi = min(n, lo + chunk)

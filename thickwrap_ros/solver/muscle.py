@@ -59,6 +59,7 @@ moment arm (``Pose.dlength_dp``, Eq. 6.45), where l is the centerline length.
 from __future__ import annotations
 
 from dataclasses import astuple, dataclass, fields
+import functools
 import math
 from typing import NamedTuple
 
@@ -131,7 +132,7 @@ class HillParameters:
         if self.pennation_angle >= math.pi / 2:
             raise ValueError('HillParameters.pennation_angle must be < pi/2')
 
-    @property
+    @functools.cached_property
     def kernel_args(self) -> tuple:
         """Return the parameters as a plain tuple of floats in field order (``HillTuple``)."""
         return tuple(float(v) for v in astuple(self))

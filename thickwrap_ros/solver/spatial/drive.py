@@ -32,10 +32,16 @@ from .surfaces import SurfaceError, unit, vector
 REFERENCE_TOL = 1e-9
 
 
+def cross(a, b) -> np.ndarray:
+    """Return a x b of two 3-vectors (numpy's ``cross`` costs ten times as much per call)."""
+    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]))
+
+
 def rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     """Rotate v by ``angle`` about the unit ``axis`` (right-hand rule, Rodrigues' formula)."""
     c, s = math.cos(angle), math.sin(angle)
-    return c * v + s * np.cross(axis, v) + (1.0 - c) * (axis @ v) * axis
+    return c * v + s * cross(axis, v) + (1.0 - c) * (axis @ v) * axis
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,9 +90,9 @@ class JointDrive:
 
     def insertion_rate(self, theta: float) -> np.ndarray:
         """dI/dtheta = k axis x (I - J)."""
-        return self.rhythm * np.cross(self.axis, self.insertion(theta) - self.centre)
+        return self.rhythm * cross(self.axis, self.insertion(theta) - self.centre)
 
     def ends(self, theta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(O, I, dI/dtheta) at theta."""
         i = self.insertion(theta)
-        return self.origin, i, self.rhythm * np.cross(self.axis, i - self.centre)
+        return self.origin, i, self.rhythm * cross(self.axis, i - self.centre)
