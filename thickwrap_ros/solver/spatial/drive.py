@@ -26,16 +26,10 @@ import math
 
 import numpy as np
 
-from .surfaces import SurfaceError, unit, vector
+from .surfaces import cross, SurfaceError, unit, vector
 
 #: The reference may lean off the plane normal to the axis by this much (|cosine|).
 REFERENCE_TOL = 1e-9
-
-
-def cross(a, b) -> np.ndarray:
-    """Return a x b of two 3-vectors (numpy's ``cross`` costs ten times as much per call)."""
-    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]))
 
 
 def rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
@@ -80,7 +74,7 @@ class JointDrive:
         if not self.rhythm > 0.0:
             raise SurfaceError(f'joint.rhythm must be > 0, got {self.rhythm!r}')
         local = (self.insertion_distance * self.reference
-                 + self.insertion_offset * np.cross(self.reference, a)
+                 + self.insertion_offset * cross(self.reference, a)
                  + self.insertion_axial * a)
         set_(self, 'local', local)
 

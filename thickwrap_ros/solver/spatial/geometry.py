@@ -43,7 +43,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .surfaces import EllipticCylinder, Sphere, SurfaceError
+from .surfaces import cross, EllipticCylinder, Sphere, SurfaceError
 from ..surface import ellipse_frame, Frame
 
 EXTRUDED, SPHERE = 0, 1
@@ -82,13 +82,13 @@ class Chart(NamedTuple):
 
         def rot(x):
             c, s = math.cos(angle), math.sin(angle)
-            return c * x + s * np.cross(u, x) + (1.0 - c) * (u @ x) * u
+            return c * x + s * cross(u, x) + (1.0 - c) * (u @ x) * u
 
         e1, a = rot(self.e1), rot(self.a)
         e1 = e1 - (e1 @ a) * a
         e1 /= np.linalg.norm(e1)
         a /= np.linalg.norm(a)
-        return Chart(self.kind, self.section, self.origin, e1, np.cross(a, e1), a)
+        return Chart(self.kind, self.section, self.origin, e1, cross(a, e1), a)
 
     @property
     def kernel_args(self) -> tuple:
@@ -111,7 +111,7 @@ def extruded_chart(surface: EllipticCylinder, orientation: int = 1) -> Chart:
     """
     a = surface.axis * orientation
     e1 = surface.major_axis
-    return Chart(EXTRUDED, surface.section, surface.centre, e1, np.cross(a, e1), a)
+    return Chart(EXTRUDED, surface.section, surface.centre, e1, cross(a, e1), a)
 
 
 def sphere_chart(surface: Sphere, o, i, wrap_axis=None) -> Chart:
@@ -125,7 +125,7 @@ def sphere_chart(surface: Sphere, o, i, wrap_axis=None) -> Chart:
     """
     c = surface.centre
     do, di = np.asarray(o, float) - c, np.asarray(i, float) - c
-    m = np.cross(do, di)
+    m = cross(do, di)
     size = float(np.linalg.norm(m))
     if not size > COLLINEAR_TOL * float(np.linalg.norm(do)) * float(np.linalg.norm(di)):
         raise SurfaceError(
@@ -137,7 +137,7 @@ def sphere_chart(surface: Sphere, o, i, wrap_axis=None) -> Chart:
         a = -a
     e1 = do / np.linalg.norm(do)
     r = surface.radius
-    return Chart(SPHERE, (r, r), c, e1, np.cross(a, e1), a)
+    return Chart(SPHERE, (r, r), c, e1, cross(a, e1), a)
 
 
 def chart_for(surface, o, i, wrap_axis=None) -> Chart:
@@ -223,10 +223,10 @@ def end_frame(chart: Chart, sigma: float, w: float, T: float, point) -> EndFrame
         dQ[:, 4] = a
     else:  # turning the great-circle plane: dX/dq_i = e_i x X
         for col, g in ((3, e1), (4, e2)):
-            dQ[:, col] = np.cross(g, Q - chart.origin)
-            dC[:, col] = np.cross(g, ec)
-            dP[:, col] = np.cross(g, ep)
-            d3[:, col] = np.cross(g, e3)
+            dQ[:, col] = cross(g, Q - chart.origin)
+            dC[:, col] = cross(g, ec)
+            dP[:, col] = cross(g, ep)
+            d3[:, col] = cross(g, e3)
     return EndFrame(Q, ec, ep, e3, p.b, dQ, dC, dP, d3, db, fr.speed, fr, p, math.atan2(sb, cb))
 
 

@@ -121,6 +121,12 @@ def positive(v, name: str) -> float:
     return out
 
 
+def cross(a, b) -> np.ndarray:
+    """Return a x b of two 3-vectors (numpy's ``cross`` costs ten times as much per call)."""
+    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]))
+
+
 def perpendicular(a: np.ndarray) -> np.ndarray:
     """Return a unit vector perpendicular to the unit vector a (the world axis least along a)."""
     k = int(np.argmin(np.abs(a)))
@@ -140,7 +146,7 @@ def darboux(x: np.ndarray, t: np.ndarray, N: np.ndarray, S: np.ndarray) -> Geode
     t = t - (t @ N) * N
     t = t / np.linalg.norm(t)
     n = -N
-    b = np.cross(t, n)
+    b = cross(t, n)
     st = S @ t
     return GeodesicPoint(x, t, n, b, float(t @ st), float(-(st @ b)))
 
@@ -237,7 +243,7 @@ class EllipticCylinder:
     @property
     def minor_axis(self) -> np.ndarray:
         """e2 = axis x e1."""
-        return np.cross(self.axis, self.major_axis)
+        return cross(self.axis, self.major_axis)
 
     @property
     def section(self) -> tuple[float, float]:
@@ -356,7 +362,7 @@ class Cylinder(EllipticCylinder):
         g = self.frame(x0, t0)
         a, R = self.axis, self.radius
         N0 = -g.n
-        e0 = np.cross(a, N0)
+        e0 = cross(a, N0)
         cb, sb = float(g.t @ e0), float(g.t @ a)
         phi = u * cb / R
         N = math.cos(phi) * N0 + math.sin(phi) * e0
