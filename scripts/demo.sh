@@ -14,6 +14,8 @@
 #   CYCLES     abduction cycles (default 3)
 #   WAIT_S     longest wait for the node to subscribe [s] (default 600)
 #   NODE_ARGS  more arguments for the node's --ros-args, e.g. "-p middle_deltoid.bmax:=0.02"
+#   CONFIG     the model file (default config/shoulder.yaml; e.g. config/shoulder_3d.yaml, the
+#              3-D preset); the recording is <its name>_demo.rrd
 set -euo pipefail
 CALLER_DIR=$PWD
 set --
@@ -25,7 +27,13 @@ case "$OUT_DIR" in
   *) OUT_DIR="$CALLER_DIR/$OUT_DIR" ;;
 esac
 mkdir -p "$OUT_DIR"
-RRD="$OUT_DIR/shoulder_demo.rrd"
+CONFIG=${CONFIG:-config/shoulder.yaml}
+case "$CONFIG" in
+  /*) ;;
+  *) [ -f "$CONFIG" ] || CONFIG="$CALLER_DIR/$CONFIG" ;;
+esac
+[ -f "$CONFIG" ] || { echo "demo: no model file $CONFIG" >&2; exit 2; }
+RRD="$OUT_DIR/$(basename "$CONFIG" .yaml)_demo.rrd"
 CYCLES=${CYCLES:-3}
 WAIT_S=${WAIT_S:-600}
 read -r -a EXTRA <<<"${NODE_ARGS:-}"
@@ -43,7 +51,7 @@ fail() {
   exit 1
 }
 
-"$LIB/thickwrap_node" --ros-args --params-file config/shoulder.yaml -p rrd_path:="$RRD" \
+"$LIB/thickwrap_node" --ros-args --params-file "$CONFIG" -p rrd_path:="$RRD" \
   "${EXTRA[@]}" > >(tee "$LOGS/node.log") 2>&1 &
 NODE=$!
 "$LIB/abduction_source" --ros-args -p cycles:="$CYCLES".0 -p frequency_hz:=0.5 \

@@ -20,6 +20,7 @@ from support import CONFIG
 from thickwrap_msgs.msg import MuscleContour, MuscleState
 from thickwrap_ros.model import spatial_file
 from thickwrap_ros.model.presets import load_model
+from thickwrap_ros.review.reader import read_rrd
 from thickwrap_ros.ros.node import ThickWrapNode
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -147,7 +148,9 @@ def test_the_node_answers_draws_and_records_a_3d_model(tmp_path):
     assert [humerus.points[1].x, humerus.points[1].y, humerus.points[1].z] == pytest.approx(
         list(i_last), abs=1e-12)
 
-    # the recording: the bone as its mesh, the strand as a band of outer and inner boundary
+    # the recording: a 3-D view, the bone as its mesh, the strand as a band of outer and
+    # inner boundary
+    assert read_rrd(rrd).views['shoulder in 3-D, y up [m]'][:2] == ('3D', 'shoulder')
     # (Rerun keeps positions as float32: equal to half a unit in the last place, F32)
     bone_rows = _rows(rrd, 'shoulder/bone', 'Mesh3D:vertex_positions')
     assert len(bone_rows) == 1

@@ -133,22 +133,28 @@ def _f64(data: bytes, cols: int) -> np.ndarray:
     return np.frombuffer(data, dtype='<f8').reshape(-1, cols)
 
 
+#: How far the eye of a 3-D model's shoulder view is turned about y from +z [deg].
+SPATIAL_EYE_TURN_DEG = 35.0
+
+
 def plane_eye(xmin: float, xmax: float, ymin: float, ymax: float, aspect: float = 1.5,
-              fov_deg: float = 55.0):
+              fov_deg: float = 55.0, turn_deg: float = 0.0):
     """
     Place an orbital eye on +z looking at the centre of a box in the plane z = 0, y up.
 
     ``aspect`` is the expected width / height of the view, ``fov_deg`` the viewer's
-    vertical field of view: the box then just fits.
+    vertical field of view: the box then just fits. ``turn_deg`` turns the eye about y
+    toward +x (a 3-D model: its depth shows).
     """
     import rerun.blueprint as rrb
 
     cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
     half = 0.5 * max(ymax - ymin, (xmax - xmin) / aspect)
     dist = 1.3 * half / np.tan(np.radians(0.5 * fov_deg))
+    turn = np.radians(turn_deg)
     return rrb.EyeControls3D(
         kind=rrb.Eye3DKind.Orbital,
-        position=[cx, cy, dist],
+        position=[cx + dist * np.sin(turn), cy, dist * np.cos(turn)],
         look_target=[cx, cy, 0.0],
         eye_up=[0.0, 1.0, 0.0],
     )
@@ -200,10 +206,12 @@ def make_blueprint(muscles):
         )
 
     grid = rr.components.Plane3D.XY
+    spatial = any(m.get('spatial') for m in muscles)
     shoulder = rrb.Spatial3DView(
         origin=SHOULDER,
-        name='shoulder plane, y up [m]',
-        eye_controls=plane_eye(*shoulder_box(muscles), aspect=1.6),
+        name='shoulder in 3-D, y up [m]' if spatial else 'shoulder plane, y up [m]',
+        eye_controls=plane_eye(*shoulder_box(muscles), aspect=1.6,
+                               turn_deg=SPATIAL_EYE_TURN_DEG if spatial else 0.0),
         line_grid=rrb.LineGrid3D(visible=True, spacing=0.01, plane=grid),
     )
     angle = rrb.Spatial3DView(
