@@ -1,4 +1,5 @@
-# Contour of one thick muscle strand in the shoulder plane (z = 0) [m].
+# Contour of one thick muscle strand [m]: in the shoulder plane (z = 0) for a planar model,
+# in 3-D (the plane of the strand at each point) for a 3-D one.
 # Points run from the origin O to the insertion I.
 std_msgs/Header header
 string name
