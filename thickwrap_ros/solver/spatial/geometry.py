@@ -175,31 +175,58 @@ class EndFrame(NamedTuple):
     beta_t: float  # beta', the tilt of e_t' off e_sigma
 
 
-def end_frame(chart: Chart, sigma: float, w: float, T: float, point) -> EndFrame:
-    """Return the strand frame at (sigma, w), pitch T, for the profile point (b, alpha, ...)."""
+class Section(NamedTuple):
+    """The strand's cross-section at one point of the wrapped segment (``section``)."""
+
+    frame: tuple  # the surface cross-section's ``Frame`` at sigma
+    e_sig: np.ndarray  # the section's unit tangent
+    N: np.ndarray  # the outward surface normal
+    Q: np.ndarray  # contact point
+    e_t: np.ndarray  # the contact curve's tangent, tilted by beta' off e_sig
+    e_c: np.ndarray
+    e_p: np.ndarray
+    e_3: np.ndarray
+    mu: float  # 1 + r k, with r = b / cos(alpha)
+    d2: float  # mu^2 + T^2
+    cb: float  # cos(beta')
+    sb: float  # sin(beta')
+
+
+def section(chart: Chart, sigma: float, w: float, T: float, point) -> Section:
+    """Return the strand's cross-section frame at (sigma, w), pitch T (Eq. 3.27's e_C_perp)."""
     fr = Frame(*ellipse_frame(chart.section, float(sigma)))
     p = point
     e1, e2, a = chart.e1, chart.e2, chart.a
-    k = 1.0 / fr.rho
-    k_sig = -fr.drho / fr.rho ** 2
-    dphi = fr.dphi
     e_sig = fr.tx * e1 + fr.ty * e2
     N = fr.nx * e1 + fr.ny * e2
     Q = chart.origin + fr.x * e1 + fr.y * e2 + w * a
     ca, sa = p.cos_a, p.sin_a
-    r = p.b / ca
-    r_s = (p.tan_a + r * sa * p.a_s) / ca
-    r_e = (p.b_e + r * sa * p.a_e) / ca
-    mu = 1.0 + r * k
+    mu = 1.0 + p.b / ca / fr.rho
     d2 = mu * mu + T * T
     d = math.sqrt(d2)
     cb, sb = mu / d, T / d
-    bp_mu, bp_T = -T / d2, mu / d2
-    bp = (bp_mu * r * k_sig, bp_mu * k * r_s, bp_mu * k * r_e, bp_T)
     et = cb * e_sig + sb * a
     e3 = sb * e_sig - cb * a
-    ec = ca * et + sa * N
-    ep = ca * N - sa * et
+    return Section(fr, e_sig, N, Q, et, ca * et + sa * N, ca * N - sa * et, e3, mu, d2, cb, sb)
+
+
+def end_frame(chart: Chart, sigma: float, w: float, T: float, point) -> EndFrame:
+    """Return the strand frame at (sigma, w), pitch T, for the profile point (b, alpha, ...)."""
+    p = point
+    sec = section(chart, sigma, w, T, p)
+    fr, e_sig, N, Q = sec.frame, sec.e_sig, sec.N, sec.Q
+    et, ec, ep, e3 = sec.e_t, sec.e_c, sec.e_p, sec.e_3
+    mu, d2, cb, sb = sec.mu, sec.d2, sec.cb, sec.sb
+    e1, e2, a = chart.e1, chart.e2, chart.a
+    k = 1.0 / fr.rho
+    k_sig = -fr.drho / fr.rho ** 2
+    dphi = fr.dphi
+    ca, sa = p.cos_a, p.sin_a
+    r = p.b / ca
+    r_s = (p.tan_a + r * sa * p.a_s) / ca
+    r_e = (p.b_e + r * sa * p.a_e) / ca
+    bp_mu, bp_T = -T / d2, mu / d2
+    bp = (bp_mu * r * k_sig, bp_mu * k * r_s, bp_mu * k * r_e, bp_T)
     ec_bp, ep_bp, e3_bp = -ca * e3, sa * e3, et
     dQ = np.zeros((3, 5))
     dC = np.zeros((3, 5))

@@ -24,7 +24,7 @@ import numpy as np
 
 from . import constraints3d, wrap3d
 from .drive import JointDrive
-from .geometry import Chart, chart_for, end_frame, EXTRUDED
+from .geometry import Chart, chart_for, end_frame, EXTRUDED, section
 from .surfaces import EllipticCylinder, Sphere, SurfaceError, unit
 from ..pose import (
     damped_newton, follow_thickness, NEWTON_MAX_ITER, NEWTON_TOL, SolveError, wrap_angle_of,
@@ -299,8 +299,9 @@ class Model3D:
 
         mid = np.empty((3, n_wrap, 3))
         for k in range(n_wrap):
-            e = end_frame(chart, sig[k], w_a + T * y[4, k], T, prof.at(y[0, k], eps))
-            mid[:, k] = (e.Q + e.b * e.e_p, e.Q + 2.0 * e.b * e.e_p, e.Q)
+            pt = prof.at(y[0, k], eps)
+            e = section(chart, sig[k], w_a + T * y[4, k], T, pt)
+            mid[:, k] = (e.Q + pt.b * e.e_p, e.Q + 2.0 * pt.b * e.e_p, e.Q)
         ea = end_frame(chart, sa, w_a, T, prof.at(s_oa, eps))
         eb = end_frame(chart, sb, w_a + T * y[4, -1], T, prof.at(pose.s_ob, eps))
         head = free(pose.o, ea.e_c, ea.e_p, 0.0, s_oa, n_free)
