@@ -104,8 +104,13 @@ class Feed:
             if self.spin_until(lambda: self.counts().get('received', 0)
                                + self.counts().get('lost', 0) >= expected, 10.0):
                 break
-        self.spin_until(lambda: False, 2.5)  # a later report: nothing more came
+        self.later_report()  # nothing more came
         return self.counts()
+
+    def later_report(self) -> None:
+        """Wait for the second diagnostics report from now: one made wholly after this call."""
+        n = len(self.diags)
+        assert self.spin_until(lambda: len(self.diags) >= n + 2, 30.0), 'no diagnostics'
 
     def answers_the_newest(self) -> bool:
         """
@@ -124,7 +129,7 @@ class Feed:
                 newest = True
                 break
             self.send(1)
-        self.spin_until(lambda: False, 1.5)  # a later report, with the last sample
+        self.later_report()  # with the last sample
         return newest
 
     def close(self) -> str:
