@@ -146,8 +146,22 @@ def free_line(fb, pb):
     return e, r_b
 
 
+class Segments:
+    """The arc lengths of a pose's three segments, from its s_oa, s_ob and length."""
+
+    @property
+    def s_ab(self) -> float:
+        """Return the wrapped arc length from A to B (0 on a free strand)."""
+        return self.s_ob - self.s_oa
+
+    @property
+    def s_bi(self) -> float:
+        """Return the arc length from B to I."""
+        return self.length - self.s_ob
+
+
 @dataclass(frozen=True)
-class Pose:
+class Pose(Segments):
     """A solved configuration. Lengths in the units of the model (SI in the node)."""
 
     p: float  # driver value (theta [rad] for the humerus drive)
@@ -177,14 +191,6 @@ class Pose:
 
     def z_dot_array(self) -> np.ndarray:
         return np.array(self.dz_dp)
-
-    @property
-    def s_ab(self) -> float:
-        return self.s_ob - self.s_oa
-
-    @property
-    def s_bi(self) -> float:
-        return self.length - self.s_ob
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,8 @@ from .drive import JointDrive
 from .geometry import Chart, chart_for, end_frame, EXTRUDED, section
 from .surfaces import EllipticCylinder, Sphere, SurfaceError, unit
 from ..pose import (
-    damped_newton, follow_thickness, NEWTON_MAX_ITER, NEWTON_TOL, SolveError, wrap_angle_of,
+    damped_newton, follow_thickness, NEWTON_MAX_ITER, NEWTON_TOL, Segments, SolveError,
+    wrap_angle_of,
 )
 from ..surface import Ellipse, ellipse_frame, Frame
 from ..thickness import Profile
@@ -38,7 +39,7 @@ class OutOfRange3(SolveError):
 
 
 @dataclass(frozen=True, eq=False)
-class Pose3:
+class Pose3(Segments):
     """A solved configuration (SI units)."""
 
     theta: float
@@ -83,16 +84,6 @@ class Pose3:
     def s_oa(self) -> float:
         """Return the arc length from O to A (a free strand: to its closest approach)."""
         return self.z[0]
-
-    @property
-    def s_ab(self) -> float:
-        """Return the wrapped arc length from A to B (0 on a free strand)."""
-        return self.s_ob - self.s_oa
-
-    @property
-    def s_bi(self) -> float:
-        """Return the arc length from B to I."""
-        return self.length - self.s_ob
 
     @property
     def wrap_angle(self) -> float:
