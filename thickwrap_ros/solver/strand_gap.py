@@ -14,8 +14,8 @@ the middle deltoid of ``config/shoulder.yaml`` over most of their range) then to
 times as long as a wrapped one, more than a 1 kHz stream allows. Compiled, the same
 solves take a few microseconds. The refinement is scipy's bounded Brent method
 (``scipy.optimize.minimize_scalar(method='bounded')``, i.e. ``fminbound``), transcribed
-step for step so that it visits the same points and returns the same minimiser; numba
-cannot call scipy's Python implementation.
+step for step in ``brent`` so that it visits the same points and returns the same
+minimiser; numba cannot call scipy's Python implementation.
 """
 
 from __future__ import annotations
@@ -25,14 +25,9 @@ import math
 import numpy as np
 
 from . import shapes
+from .brent import minimum_start, minimum_step
 from .jit import jit
 from .thickness import profile_point
-
-#: scipy's sqrt(machine epsilon) and golden section of ``_minimize_scalar_bounded``.
-SQRT_EPS = math.sqrt(2.2e-16)
-GOLDEN_MEAN = 0.5 * (3.0 - math.sqrt(5.0))
-#: Evaluation cap of the bounded search (scipy's default ``maxiter``).
-BRENT_MAX_EVALS = 500
 
 
 @jit
@@ -59,71 +54,10 @@ def strand_gap(surf, prof, o, i, eps, samples, xatol_rel):
         d = _boundary_distance(*args, grid[j])[0]
         if d < best:  # the first of equal minima, as numpy's argmin
             k, best = j, d
-    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, samples - 1)]
-    xatol = xatol_rel * length
-    # scipy.optimize._optimize._minimize_scalar_bounded, step for step
-    a, b = lo, hi
-    fulc = a + GOLDEN_MEAN * (b - a)
-    nfc, xf = fulc, fulc
-    rat = e_step = 0.0
-    x = xf
-    fx = _boundary_distance(*args, x)[0]
-    num = 1
-    ffulc = fnfc = fx
-    xm = 0.5 * (a + b)
-    tol1 = SQRT_EPS * abs(xf) + xatol / 3.0
-    tol2 = 2.0 * tol1
-    while abs(xf - xm) > (tol2 - 0.5 * (b - a)):
-        golden = True
-        if abs(e_step) > tol1:  # parabolic fit
-            golden = False
-            r = (xf - nfc) * (fx - ffulc)
-            q = (xf - fulc) * (fx - fnfc)
-            pp = (xf - fulc) * q - (xf - nfc) * r
-            q = 2.0 * (q - r)
-            if q > 0.0:
-                pp = -pp
-            q = abs(q)
-            r = e_step
-            e_step = rat
-            if abs(pp) < abs(0.5 * q * r) and pp > q * (a - xf) and pp < q * (b - xf):
-                rat = (pp + 0.0) / q
-                x = xf + rat
-                if (x - a) < tol2 or (b - x) < tol2:
-                    si = np.sign(xm - xf) + ((xm - xf) == 0)
-                    rat = tol1 * si
-            else:
-                golden = True
-        if golden:
-            e_step = (a - xf) if xf >= xm else (b - xf)
-            rat = GOLDEN_MEAN * e_step
-        si = np.sign(rat) + (rat == 0)
-        x = xf + si * max(abs(rat), tol1)
-        fu = _boundary_distance(*args, x)[0]
-        num += 1
-        if fu <= fx:
-            if x >= xf:
-                a = xf
-            else:
-                b = xf
-            fulc, ffulc = nfc, fnfc
-            nfc, fnfc = xf, fx
-            xf, fx = x, fu
-        else:
-            if x < xf:
-                a = x
-            else:
-                b = x
-            if fu <= fnfc or nfc == xf:
-                fulc, ffulc = nfc, fnfc
-                nfc, fnfc = x, fu
-            elif fu <= ffulc or fulc == xf or fulc == nfc:
-                fulc, ffulc = x, fu
-        xm = 0.5 * (a + b)
-        tol1 = SQRT_EPS * abs(xf) + xatol / 3.0
-        tol2 = 2.0 * tol1
-        if num >= BRENT_MAX_EVALS:
-            break
-    s_min = xf if fx < best else grid[k]
+    done, x, st = minimum_start(grid[max(k - 1, 0)], grid[min(k + 1, samples - 1)],
+                                xatol_rel * length)
+    while not done:
+        done, x, st = minimum_step(st, _boundary_distance(*args, x)[0])
+    s_min = x if st.fx < best else grid[k]
     d, sigma = _boundary_distance(*args, s_min)
     return d, s_min, sigma
