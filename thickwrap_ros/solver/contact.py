@@ -25,7 +25,7 @@ from .drives import humerus_ends, HumerusArgs, HumerusDrive
 from .jit import jit
 from .pose import Model, Pose, SolveError
 from .strand_gap import strand_gap
-from .thickness import ProfileArgs, strain_constants, strain_range_of
+from .thickness import largest_b, ProfileArgs, strain_constants, strain_range_of
 
 #: Samples along the straight muscle before the minimum gap is refined.
 GAP_SAMPLES = 64
@@ -107,13 +107,9 @@ def clearance_loss(prof, o, i0, eps0, i1, eps1):
     1-Lipschitz, so the gap falls by at most max_u |C1(u) - C0(u)| <=
     |dI| + max|B| (|dG| + |G0| 2 |dI| / l0_strand), with |de_perp| <= 2 |dI| / |I0 - O|.
     """
-    c0, c1, c2, l0 = prof[0], prof[1], prof[2], prof[3]  # ProfileArgs
     g0 = strain_constants(prof, eps0)[3]  # scale g(eps)
     g1 = strain_constants(prof, eps1)[3]
-    b_max = max(abs(c0), abs(c0 + l0 * (c1 + l0 * c2)))
-    if c2 != 0.0:
-        u = min(max(-c1 / (2.0 * c2), 0.0), l0)
-        b_max = max(b_max, abs(c0 + u * (c1 + u * c2)))
+    b_max = largest_b(prof)
     di = math.hypot(i1[0] - i0[0], i1[1] - i0[1])
     l_0 = math.hypot(i0[0] - o[0], i0[1] - o[1])
     return di + b_max * (abs(g1 - g0) + abs(g0) * 2.0 * di / l_0)

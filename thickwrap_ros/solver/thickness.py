@@ -127,6 +127,17 @@ def strain_range_of(prof):
 
 
 @jit
+def largest_b(prof):
+    """Return max |B(u)| over the unstretched centerline u in [0, l0] (its ends or vertex)."""
+    c0, c1, c2, l0 = prof[0], prof[1], prof[2], prof[3]  # ProfileArgs
+    b_max = max(abs(c0), abs(c0 + l0 * (c1 + l0 * c2)))
+    if c2 != 0.0:
+        u = min(max(-c1 / (2.0 * c2), 0.0), l0)
+        b_max = max(b_max, abs(c0 + u * (c1 + u * c2)))
+    return b_max
+
+
+@jit
 def strain_constants(prof, eps):
     """
     Return what ``profile_point`` takes from the strain alone, for ``point_at_strain``.
