@@ -18,7 +18,7 @@ COMPILE_ESTIMATE_S = 30.0
 def load() -> list:
     """Import every module that defines a kernel; return ``jit.KERNELS``, then complete."""
     from . import emg, neural_activation, strand_gap, trajectory  # noqa: F401 - their kernels
-    from .spatial import kernels as spatial  # noqa: F401 - the 3-D solver's kernels
+    from .spatial import kernels as spatial, loop3d  # noqa: F401 - the 3-D solver's kernels
 
     return jit.KERNELS
 

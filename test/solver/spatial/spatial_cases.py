@@ -1,5 +1,10 @@
 """Shared cases of the spatial solver's tests: the thesis' deltoid in 3-D and an oblique joint."""
 
+import json
+import os
+import subprocess
+import sys
+
 import numpy as np
 
 from thickwrap_ros.model.presets import load_muscles, thesis_config_path
@@ -44,3 +49,23 @@ def oblique_joint(axis=(0.15, 0.1, -1.0), origin=(0.02, 0.045, 0.012),
 def unit(v):
     v = np.asarray(v, float)
     return v / np.linalg.norm(v)
+
+
+def in_plain_python(module: str, call: str):
+    """
+    Return what the expression ``call`` gives with numba disabled (THICKWRAP_NO_JIT), as JSON.
+
+    ``call`` names the test module ``module`` (of this folder) as ``m``.
+    """
+    code = (
+        'import json, sys\n'
+        f'sys.path.insert(0, {os.path.dirname(__file__)!r})\n'
+        'from thickwrap_ros.solver import jit\n'
+        'assert not jit.JIT\n'
+        f'import {module} as m\n'
+        f'print(json.dumps({call}))\n'
+    )
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                       env=dict(os.environ, THICKWRAP_NO_JIT='1'), timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout.strip().splitlines()[-1])

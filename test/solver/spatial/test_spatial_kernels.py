@@ -9,16 +9,12 @@ the per-sample warm step (``Tracker3D(model, integrator='fast')``) and the compi
 same numbers.
 """
 
-import json
 import math
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-from spatial_cases import cross_section_model, DELTOID_MAX_ANGLE, deltoid_spec, oblique_joint
-from spatial_cases import unit
+from spatial_cases import cross_section_model, DELTOID_MAX_ANGLE, deltoid_spec, in_plain_python
+from spatial_cases import oblique_joint, unit
 
 from thickwrap_ros.solver import jit
 from thickwrap_ros.solver.spatial import kernels
@@ -163,18 +159,7 @@ NO_JIT_CASES = ('sphere', 'cylinder_oblique', 'elliptic_cylinder', 'plane')
 
 @pytest.mark.skipif(not jit.JIT, reason='numba is not installed: the plain path is the only one')
 def test_plain_python_gives_the_same_numbers():
-    code = (
-        'import json, sys\n'
-        f'sys.path.insert(0, {os.path.dirname(__file__)!r})\n'
-        'from thickwrap_ros.solver import jit\n'
-        'assert not jit.JIT\n'
-        'from test_spatial_kernels import _stream, NO_JIT_CASES\n'
-        'print(json.dumps({n: _stream(n) for n in NO_JIT_CASES}))\n'
-    )
-    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                       env=dict(os.environ, THICKWRAP_NO_JIT='1'), timeout=900)
-    assert r.returncode == 0, r.stderr[-3000:]
-    plain = json.loads(r.stdout.strip().splitlines()[-1])
+    plain = in_plain_python('test_spatial_kernels', '{n: m._stream(n) for n in m.NO_JIT_CASES}')
     worst = 0.0
     for name in NO_JIT_CASES:
         got, want = _stream(name), plain[name]

@@ -40,8 +40,11 @@ Modules, one concept each:
 - ``free3d``: the free straight strand, its gap, lift-off and touchdown;
 - ``tracker3d``: per-angle calls that answer with a status, never an exception;
 - ``kernels``: the compiled path (numba through ``solver.jit``), the same algebra as
-  ``wrap3d`` and ``constraints3d`` in plain scalars, with the warm step and the loop over a
-  stream;
+  ``wrap3d`` and ``constraints3d`` in plain scalars, with the warm step of a wrapped pose;
+- ``straight3d``: the free straight strand compiled (``free3d``'s pose, gap and touching
+  point), its gap bounded from the last free pose;
+- ``loop3d``: the compiled warm update over free strands, lift-off and touchdown, the
+  transition located by Brent's method, and the loop over a stream;
 - ``fast3d``: a ``Model3D`` as the kernels take it and their results as poses
   (``Tracker3D(model, integrator='fast')``, ``Tracker3D.run``).
 """

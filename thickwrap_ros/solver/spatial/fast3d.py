@@ -1,12 +1,13 @@
 """
-The compiled path of the 3-D tracker: a ``Model3D``'s bundles and the warm step's results.
+The compiled path of the 3-D tracker: a ``Model3D``'s bundles and the compiled step's results.
 
-``kernels`` holds the compiled functions; this module turns a ``Model3D`` into the plain
-tuples they take (``args``), a warm step's ``kernels.Row`` into a ``solve3d.Pose3``
-(``warm_pose``, which ``tracker3d.Tracker3D`` calls with ``integrator='fast'``), and runs the
-compiled loop over a stream of angles with the reference tracker taking every sample the
-loop does not answer (``run``): the first one (a cold solve), lift-off, touchdown, a free
-strand, a failed or inaccurate step.
+``kernels``, ``straight3d`` and ``loop3d`` hold the compiled functions; this module turns a
+``Model3D`` into the plain tuples they take (``args``), the compiled step's ``kernels.Row``
+into a ``solve3d.Pose3`` (``step_pose``, which ``tracker3d.Tracker3D`` calls with
+``integrator='fast'``, wrapped or free, across lift-off and touchdown; ``locate``, the angle
+of such a transition), and runs the compiled loop over a stream of angles with the reference
+tracker taking every sample the loop does not answer (``run``): the first one (a cold
+solve), a failed or inaccurate step, and what ``loop3d`` lists.
 
 The inner integration takes the planar fast path's fixed steps (``wrap.FIXED_SETTINGS``: the
 DOP853 tableau, steps of at most ``wrap.FIXED_MAX_STEP``).
@@ -19,9 +20,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import kernels
-from .geometry import Chart
+from . import free3d, kernels, loop3d, straight3d
+from .geometry import Chart, chart_for, SPHERE
 from .solve3d import Model3D, Pose3
+from .surfaces import Sphere
 from ..fast import NewtonSettings
 from ..pose import MIN_DAMPING, SolveError
 from ..tracker import RESIDUAL_LIMIT
@@ -36,6 +38,8 @@ MESSAGES = {
     kernels.SINGULAR: 'singular constraint Jacobian',
     kernels.LEFT_DOMAIN: 'Newton step left the domain of the model',
     kernels.NOT_CONVERGED: 'Newton did not converge',
+    straight3d.COLLINEAR: "the origin, the insertion and the sphere's centre are collinear",
+    loop3d.CUTS_IN: 'negative wrapped arc while the straight strand cuts in',
 }
 
 
@@ -46,13 +50,32 @@ class Args(NamedTuple):
     fixed: tuple  # FIXED
     drive: tuple  # kernels.joint_args
     settings: tuple  # fast.NewtonSettings
+    base: tuple  # base_chart(model).kernel_args
+    hint: tuple  # (given, the wrap axis): straight3d.chart_at
+
+
+def base_chart(model: Model3D) -> Chart:
+    """
+    Return the chart ``straight3d.chart_at`` starts from: a cylinder's, or a sphere's centre.
+
+    A cylinder's chart does not change with the angle (``geometry.chart_for``); a sphere's
+    basis is made at each angle from O and I, so here it is the world's.
+    """
+    s = model.surface
+    if isinstance(s, Sphere):
+        return Chart(SPHERE, (s.radius, s.radius), s.centre, np.array([1.0, 0.0, 0.0]),
+                     np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0]))
+    return chart_for(s, None, None, model.wrap_axis)
 
 
 def args(model: Model3D, max_iter: int) -> Args:
     """Return the bundles of ``model``, Newton capped at ``max_iter`` iterations."""
     settings = tuple(NewtonSettings(model.tol * model.profile.l0, int(max_iter),
                                     MAX_WRAP_SIGMA, MIN_DAMPING))
-    return Args(model.profile.kernel_args, FIXED, kernels.joint_args(model.drive), settings)
+    axis = model.wrap_axis
+    hint = (axis is not None, tuple(float(v) for v in (axis if axis is not None else (0, 0, 0))))
+    return Args(model.profile.kernel_args, FIXED, kernels.joint_args(model.drive), settings,
+                base_chart(model).kernel_args, hint)
 
 
 def chart_of(chart: Chart, row: np.ndarray) -> Chart:
@@ -84,32 +107,49 @@ def pose_of(model: Model3D, chart: Chart, theta: float, row: np.ndarray) -> Pose
         iterations=int(row[R.ITERATIONS]),
         o=tuple(float(v) for v in model.drive.origin), i=vec(R.I), di=vec(R.DI),
         e_cb=vec(R.E_CB), r_b=vec(R.R_B), r_a=vec(R.R_A), e_ca=vec(R.E_CA), e_pb=vec(R.E_PB),
+        in_contact=bool(row[R.IN_CONTACT] == 1.0), clearance=float(row[R.CLEARANCE]),
     )
 
 
-def warm_pose(model: Model3D, bundles: Args, theta: float, last: Pose3,
+def step_pose(model: Model3D, bundles: Args, theta: float, last: Pose3,
               previous: tuple | None = None) -> Pose3:
     """
-    Return the compiled warm step's pose at theta from the wrapped pose ``last``.
+    Return the compiled warm update's pose at theta from ``last`` (``loop3d.step``).
 
-    ``previous``: (theta, z, dz/dtheta) of the wrapped pose before it, or None
-    (``kernels.warm``). SolveError when the step fails (the reference path then solves cold).
+    ``last`` wrapped or free, across lift-off and touchdown; ``previous``: (theta, z,
+    dz/dtheta) of the wrapped pose before it, or None. OutOfRange3
+    where the strain leaves the profile's range (``free3d.check_strain``), SolveError where
+    the step fails (the reference path then solves cold).
     """
     row = np.empty(kernels.Row.SIZE)
-    have0 = previous is not None
-    th0, z0, dz0 = previous if have0 else (0.0, np.zeros(6), np.zeros(6))
-    status, _ = kernels.warm(
-        last.chart.kernel_args, bundles.prof, bundles.fixed, bundles.drive, bundles.settings,
-        float(theta), float(last.theta), np.array(last.z), np.array(last.dz_dtheta), have0,
-        float(th0), np.array(z0, float), np.array(dz0, float), np.empty((2, 4, 5, 3)), row)
+    status = loop3d.step(bundles.base, bundles.hint, bundles.prof, bundles.fixed, bundles.drive,
+                         bundles.settings, float(theta), state_of(last, previous),
+                         np.empty((2, 4, 5, 3)), row)
+    if status == straight3d.STRAIN:
+        free3d.check_strain(model, float(row[kernels.Row.Z + 3]))
     if status != kernels.OK:
         raise SolveError(f'{MESSAGES.get(status, "compiled step failed")} (status {status})')
     return pose_of(model, last.chart, theta, row)
 
 
+def locate(bundles: Args, theta0: float, theta1: float) -> float:
+    """
+    Return the angle of the lift-off or touchdown between theta0 and theta1 (``loop3d.locate``).
+
+    SolveError where the straight strand's gap does not change sign between them or is not
+    defined (``free3d.locate_transition`` raises there too).
+    """
+    t = loop3d.locate(bundles.base, bundles.hint, bundles.prof, bundles.drive, float(theta0),
+                      float(theta1))
+    if not math.isfinite(t):
+        raise SolveError(f"no change of the gap's sign between {theta0:.6g} and "
+                         f'{theta1:.6g} rad')
+    return float(t)
+
+
 def state_of(pose: Pose3, previous: tuple | None = None) -> np.ndarray:
-    """Return the loop's state (``kernels.Track``) of a wrapped pose and the one before."""
-    T = kernels.Track
+    """Return the loop's state (``loop3d.Track``) of a pose and the wrapped one before it."""
+    T = loop3d.Track
     state = np.zeros(T.SIZE)
     if previous is not None:
         state[T.HAVE_PREVIOUS] = 1.0
@@ -122,6 +162,9 @@ def state_of(pose: Pose3, previous: tuple | None = None) -> np.ndarray:
     state[T.E1:T.E1 + 3] = pose.chart.e1
     state[T.E2:T.E2 + 3] = pose.chart.e2
     state[T.A:T.A + 3] = pose.chart.a
+    state[T.IN_CONTACT] = 1.0 if pose.in_contact else 0.0
+    state[T.CLEARANCE] = -math.inf if pose.in_contact else pose.clearance
+    state[T.I:T.I + 3] = pose.i
     return state
 
 
@@ -133,29 +176,33 @@ class Run(NamedTuple):
     line_of_action_moment_arm: np.ndarray
     status: list  # the tracker's statuses ('OK', ...)
     compiled: int  # samples the compiled loop answered
+    in_contact: np.ndarray  # wrapped (True) or the free strand (False; also where not OK)
+    transition: np.ndarray  # the angle of a lift-off or touchdown since the sample before
 
 
 def limits_of(tracker) -> tuple:
     """Return ``kernels.track``'s limits for a tracker (``solver.tracker``'s)."""
-    lo, hi = tracker.model.profile.strain_range()
-    return (float(tracker.max_jump), float(lo), float(hi),
-            RESIDUAL_LIMIT * tracker.model.profile.l0)
+    return (float(tracker.max_jump), RESIDUAL_LIMIT * tracker.model.profile.l0,
+            float(tracker.min_angle), float(tracker.max_angle))
 
 
 def _answer(tracker, theta: float, rows: np.ndarray, k: int) -> str:
     """Answer theta by ``tracker.try_update`` into rows[k]; return the status."""
     out = tracker.try_update(theta)
     if out.status == 'OK':
-        rows[k, kernels.Row.LENGTH] = out.sample.pose.length
-        rows[k, kernels.Row.DLENGTH] = out.sample.pose.dlength_dtheta
-        rows[k, kernels.Row.LINE_ARM] = out.sample.line_of_action_moment_arm
+        R, smp = kernels.Row, out.sample
+        rows[k, R.LENGTH] = smp.pose.length
+        rows[k, R.DLENGTH] = smp.pose.dlength_dtheta
+        rows[k, R.LINE_ARM] = smp.line_of_action_moment_arm
+        rows[k, R.IN_CONTACT] = 1.0 if smp.pose.in_contact else 0.0
+        rows[k, R.TRANSITION] = math.nan if smp.transition is None else smp.transition
     return out.status
 
 
 def _result(rows: np.ndarray, status: list, compiled: int) -> Run:
     R = kernels.Row
     return Run(rows[:, R.LENGTH].copy(), rows[:, R.DLENGTH].copy(), rows[:, R.LINE_ARM].copy(),
-               status, compiled)
+               status, compiled, rows[:, R.IN_CONTACT] == 1.0, rows[:, R.TRANSITION].copy())
 
 
 def run_reference(tracker, theta) -> Run:
@@ -170,37 +217,42 @@ def run(tracker, theta) -> Run:
     """
     Answer every angle of ``theta`` with ``tracker`` (a ``Tracker3D``): compiled where it can.
 
-    Wrapped samples that follow a wrapped one within the tracker's ``max_jump`` go through
-    ``kernels.track``; every other sample through ``tracker.try_update``, whose pose then
-    starts the loop again. The tracker's ``last`` pose is the last answer's.
+    Every sample after an answered one goes through ``loop3d.track``, wrapped or free, across
+    lift-off and touchdown; the samples it does not answer through ``tracker.try_update``,
+    whose pose then starts the loop again. The tracker's ``last`` pose, the wrapped one
+    before it and its transitions are those of the answers.
     """
     theta = np.asarray(theta, float)
     n = len(theta)
     rows = np.full((n, kernels.Row.SIZE), math.nan)
     status = ['OK'] * n
-    model = tracker.model
-    bundles = tracker.bundles
+    b = tracker.bundles
     limits = limits_of(tracker)
     compiled, k = 0, 0
     while k < n:
         last = tracker.last
-        if last is not None and last.in_contact and tracker.min_angle <= theta[k] <= \
-                tracker.max_angle:
-            chart = last.chart
+        if last is not None:
             state = state_of(last, tracker.previous)
-            stop = int(kernels.track(chart.kernel_args, bundles.prof, bundles.fixed,
-                                     bundles.drive, bundles.settings, limits, theta, k, state,
-                                     rows))
+            stop = int(loop3d.track(b.base, b.hint, b.prof, b.fixed, b.drive, b.settings, limits,
+                                    theta, k, state, rows))
             if stop > k:
+                _handed_back(tracker, state, rows[k:stop], theta[stop - 1], last.chart)
                 compiled += stop - k
-                tracker.warm_solves += stop - k
-                T = kernels.Track
-                tracker.previous = (float(state[T.PREVIOUS_THETA]),
-                                    state[T.PREVIOUS_Z:T.PREVIOUS_Z + 6].copy(),
-                                    state[T.PREVIOUS_DZ:T.PREVIOUS_DZ + 6].copy())
-                tracker.last = pose_of(model, chart, theta[stop - 1], rows[stop - 1])
                 k = stop
                 continue
         status[k] = _answer(tracker, theta[k], rows, k)
         k += 1
     return _result(rows, status, compiled)
+
+
+def _handed_back(tracker, state: np.ndarray, rows: np.ndarray, theta: float,
+                 chart: Chart) -> None:
+    """Take the loop's answers ``rows`` and its ``state`` back into ``tracker``."""
+    T = loop3d.Track
+    tracker.warm_solves += len(rows)
+    moved = rows[:, kernels.Row.TRANSITION]
+    tracker.transitions.extend(float(t) for t in moved[np.isfinite(moved)])
+    tracker.previous = None if state[T.HAVE_PREVIOUS] != 1.0 else (
+        float(state[T.PREVIOUS_THETA]), state[T.PREVIOUS_Z:T.PREVIOUS_Z + 6].copy(),
+        state[T.PREVIOUS_DZ:T.PREVIOUS_DZ + 6].copy())
+    tracker.last = pose_of(tracker.model, chart, theta, rows[-1])

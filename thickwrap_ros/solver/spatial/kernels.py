@@ -16,12 +16,13 @@ profile as ``Profile.kernel_args`` and the joint as ``joint_args``:
 - ``end_frame``: the strand frame at one end and its derivatives (``geometry.end_frame``);
 - ``evaluate``: the six end conditions, G_z and G_p (``constraints3d.evaluate``), with the
   sphere's chart turned by (q1, q2) first (``geometry.Chart.turned``);
-- ``newton``: ``Model3D.newton``'s damped iteration (``solver.pose.damped_newton``), and
-  ``warm``: the tracker's warm step of a wrapped pose, the linear predictor
-  z_prev + dz/dtheta (theta - theta_prev), Newton, and the velocity level
-  dz/dtheta = -G_z^-1 G_p (Eq. 6.45, 6.51);
-- ``track``: ``warm`` over a stream of angles, stopping at the first sample it does not
-  answer (``loop``).
+- ``newton``: ``Model3D.newton``'s damped iteration (``solver.pose.damped_newton``);
+  ``correct``: Newton and the velocity level dz/dtheta = -G_z^-1 G_p (Eq. 6.45, 6.51) at
+  its solution; ``warm``: the tracker's warm step of a wrapped pose, the linear predictor
+  z_prev + dz/dtheta (theta - theta_prev) or the Hermite one, and ``correct``.
+
+The free straight strand is ``straight3d``'s, and the step over contact changes (lift-off,
+touchdown) and the loop over a stream ``loop3d``'s.
 
 Arrays that cross the boundary are laid out by named columns (``Row``).
 """
@@ -70,7 +71,11 @@ class Row(enum.IntEnum):
     R_A = 40
     E_CA = 43
     E_PB = 46  # e_C_perp at B
-    SIZE = 49
+    IN_CONTACT = 49  # 1.0 wrapped, 0.0 the free straight strand (``straight3d``)
+    GAP = 50  # the free strand's gap or its lower bound (0 wrapped)
+    CLEARANCE = 51  # a lower bound of the free strand's tube clearance (-inf wrapped)
+    TRANSITION = 52  # the angle of a lift-off or touchdown since the last sample, else NaN
+    SIZE = 53
 
 
 # ------------------------------------------------------------------- small vectors
@@ -505,6 +510,22 @@ def newton(chart, prof, fixed, drive, theta, z0, settings, D):
     return NOT_CONVERGED, max_iter, z, ev, g, G_z, G_p
 
 
+@jit_inline
+def write_lines(out, chart, i, di, e_cb, r_b, r_a, e_ca, e_pb):
+    """Write the chart's basis, I, dI/dtheta, B, A and the lines there into the ``Row`` out."""
+    for x in range(3):
+        out[Row.E1 + x] = chart[3][x]
+        out[Row.E2 + x] = chart[4][x]
+        out[Row.A + x] = chart[5][x]
+        out[Row.I + x] = i[x]
+        out[Row.DI + x] = di[x]
+        out[Row.E_CB + x] = e_cb[x]
+        out[Row.R_B + x] = r_b[x]
+        out[Row.R_A + x] = r_a[x]
+        out[Row.E_CA + x] = e_ca[x]
+        out[Row.E_PB + x] = e_pb[x]
+
+
 @jit
 def _fill(out, its, z, dz, residual, s_ob, end_a, end_b, ch, i, di, l0):
     """Write a solved pose into the ``Row`` out: z, dz/dtheta, l, dl/dtheta, the lines."""
@@ -520,17 +541,10 @@ def _fill(out, its, z, dz, residual, s_ob, end_a, end_b, ch, i, di, l0):
     qa, eca, epa, ba = end_a
     qb, ecb, epb, bb = end_b
     out[Row.LINE_ARM] = -dot(ecb, di)
-    for x in range(3):
-        out[Row.E1 + x] = ch[3][x]
-        out[Row.E2 + x] = ch[4][x]
-        out[Row.A + x] = ch[5][x]
-        out[Row.I + x] = i[x]
-        out[Row.DI + x] = di[x]
-        out[Row.E_CB + x] = ecb[x]
-        out[Row.R_B + x] = qb[x] + bb * epb[x]
-        out[Row.R_A + x] = qa[x] + ba * epa[x]
-        out[Row.E_CA + x] = eca[x]
-        out[Row.E_PB + x] = epb[x]
+    write_lines(out, ch, i, di, ecb, comb(1.0, qb, bb, epb), comb(1.0, qa, ba, epa), eca, epb)
+    out[Row.IN_CONTACT] = 1.0
+    out[Row.GAP] = 0.0
+    out[Row.CLEARANCE] = -math.inf
 
 
 @jit
@@ -601,6 +615,33 @@ def one_step(chart, prof, fixed, drive, settings, theta, guess, D, out):
 
 
 @jit
+def correct(chart, prof, fixed, drive, settings, theta, z_0, D, out):
+    """
+    Solve the wrapped pose at theta by ``newton`` from z_0 on ``chart`` into the ``Row`` out.
+
+    With the velocity level dz/dtheta = -G_z^-1 G_p (Eq. 6.45, 6.51) at the solution: the
+    corrector of ``warm`` and of a touchdown's solve from the touching point (``loop3d``).
+    Returns (status, the solution's chart); status OK, a ``newton`` status or SINGULAR.
+    """
+    status, its, z, ev, g, G_z, G_p = newton(chart, prof, fixed, drive, theta, z_0, settings, D)
+    out[Row.STATUS] = status
+    out[Row.ITERATIONS] = its
+    if status != OK:
+        return status, chart
+    rhs = np.empty((6, 1))
+    for q in range(6):
+        rhs[q, 0] = -G_p[q]
+    try:
+        dz = solve_small(G_z, rhs)[:, 0]
+    except Exception:  # noqa: BLE001 - numba catches Exception only (ZeroDivisionError)
+        out[Row.STATUS] = SINGULAR
+        return SINGULAR, chart
+    _, ch, s_ob, end_a, end_b, o, i, di, _ = ev
+    _fill(out, its, z, dz, max_abs(g), s_ob, end_a, end_b, ch, i, di, ProfileArgs(*prof).l0)
+    return OK, ch
+
+
+@jit
 def warm(chart, prof, fixed, drive, settings, theta, th1, z1, dz1, have0, th0, z0, dz0, D,
          out):
     """
@@ -621,120 +662,4 @@ def warm(chart, prof, fixed, drive, settings, theta, th1, z1, dz1, have0, th0, z
             return OK, chart
     else:
         z_0 = z1 + (theta - th1) * dz1
-    status, its, z, ev, g, G_z, G_p = newton(chart, prof, fixed, drive, theta, z_0, settings, D)
-    out[Row.STATUS] = status
-    out[Row.ITERATIONS] = its
-    if status != OK:
-        return status, chart
-    rhs = np.empty((6, 1))
-    for q in range(6):
-        rhs[q, 0] = -G_p[q]
-    try:
-        dz = solve_small(G_z, rhs)[:, 0]
-    except Exception:  # noqa: BLE001 - numba catches Exception only (ZeroDivisionError)
-        out[Row.STATUS] = SINGULAR
-        return SINGULAR, chart
-    _, ch, s_ob, end_a, end_b, o, i, di, _ = ev
-    _fill(out, its, z, dz, max_abs(g), s_ob, end_a, end_b, ch, i, di, ProfileArgs(*prof).l0)
-    return OK, ch
-
-
-# --------------------------------------------------------------------------- loop
-@jit
-def contains(chart, x):
-    """
-    Tell whether x lies inside the chart's surface or on it (``Sphere/EllipticCylinder.contains``).
-
-    A sphere's chart is centred on it with a1 = a2 = R; a cylinder's (e1, e2) span its
-    cross-section with a1 along e1.
-    """
-    kind, section, origin, e1, e2, a = chart
-    d = sub(x, origin)
-    if kind == EXTRUDED:
-        return (dot(d, e1) / section[0]) ** 2 + (dot(d, e2) / section[1]) ** 2 <= 1.0
-    return math.sqrt(dot(d, d)) <= section[0]
-
-
-class Track(enum.IntEnum):
-    """Slots of ``track``'s state vector: the last wrapped pose and its chart."""
-
-    THETA = 0
-    Z = 1  # 6 slots
-    DZ = 7  # 6 slots
-    E1 = 13  # 3 slots each
-    E2 = 16
-    A = 19
-    HAVE_PREVIOUS = 22  # 1.0 when the pose before it was wrapped too (``warm``)
-    PREVIOUS_THETA = 23
-    PREVIOUS_Z = 24  # 6 slots
-    PREVIOUS_DZ = 30  # 6 slots
-    SIZE = 36
-
-
-@jit
-def track(chart, prof, fixed, drive, settings, limits, theta, k0, state, rows):
-    """
-    Run ``warm`` on theta[k0], theta[k0 + 1], ... while each sample is an ordinary one.
-
-    ``state``: the last wrapped pose and the one before it when wrapped (``Track``), updated
-    after every answered sample;
-    ``limits``: (largest warm step [rad], the strain's open range (lo, hi), the largest
-    residual). A sample is answered into rows[k] (``Row``) unless its angle is not finite
-    or too far from the last, the insertion lies inside the surface, the step fails, the
-    wrap turns negative (lift-off), the strain leaves its range or the residual is too
-    large; the index of that sample is returned (len(theta) when all were answered), for
-    the reference path (``tracker3d.Tracker3D``) to take it.
-    """
-    max_jump, lo, hi, max_residual = limits
-    kind, section, origin, _, _, _ = chart
-    D = np.empty((2, 4, 5, 3))
-    z1 = state[Track.Z:Track.Z + 6].copy()
-    dz1 = state[Track.DZ:Track.DZ + 6].copy()
-    th1 = state[Track.THETA]
-    have0 = state[Track.HAVE_PREVIOUS] == 1.0
-    z0 = state[Track.PREVIOUS_Z:Track.PREVIOUS_Z + 6].copy()
-    dz0 = state[Track.PREVIOUS_DZ:Track.PREVIOUS_DZ + 6].copy()
-    th0 = state[Track.PREVIOUS_THETA]
-    ch = (kind, section, origin,
-          (state[Track.E1], state[Track.E1 + 1], state[Track.E1 + 2]),
-          (state[Track.E2], state[Track.E2 + 1], state[Track.E2 + 2]),
-          (state[Track.A], state[Track.A + 1], state[Track.A + 2]))
-    for k in range(k0, theta.shape[0]):
-        th = theta[k]
-        if not (math.isfinite(th) and abs(th - th1) <= max_jump):
-            return k
-        if contains(ch, joint_ends(drive, th)[1]):
-            return k
-        out = rows[k]
-        status, ch_new = warm(ch, prof, fixed, drive, settings, th, th1, z1, dz1, have0, th0, z0,
-                              dz0, D, out)
-        if status != OK:
-            return k
-        eps = out[Row.Z + 3]
-        if out[Row.Z + 2] < out[Row.Z + 1] or not (lo < eps < hi):
-            return k
-        if not out[Row.RESIDUAL] <= max_residual:
-            return k
-        for q in range(Row.SIZE):
-            if not math.isfinite(out[q]):
-                return k
-        ch = ch_new
-        have0, th0, th1 = True, th1, th
-        for q in range(6):
-            z0[q] = z1[q]
-            dz0[q] = dz1[q]
-            z1[q] = out[Row.Z + q]
-            dz1[q] = out[Row.DZ + q]
-        state[Track.THETA] = th
-        state[Track.HAVE_PREVIOUS] = 1.0
-        state[Track.PREVIOUS_THETA] = th0
-        for q in range(6):
-            state[Track.Z + q] = z1[q]
-            state[Track.DZ + q] = dz1[q]
-            state[Track.PREVIOUS_Z + q] = z0[q]
-            state[Track.PREVIOUS_DZ + q] = dz0[q]
-        for x in range(3):
-            state[Track.E1 + x] = ch[3][x]
-            state[Track.E2 + x] = ch[4][x]
-            state[Track.A + x] = ch[5][x]
-    return theta.shape[0]
+    return correct(chart, prof, fixed, drive, settings, theta, z_0, D, out)

@@ -60,6 +60,9 @@ class Pose3:
     e_ca: tuple  # unit direction of the free line O -> A
     e_pb: tuple  # e_C_perp at B (on a free strand: its cross-section direction)
     in_contact: bool = True
+    #: a free strand's lower bound of its tube clearance min_s (d(r(s)) - b(s)), which bounds
+    #: its gap from below (the compiled path's, ``straight3d.straight``); -inf where unknown
+    clearance: float = -math.inf
 
     @property
     def moment_arm(self) -> float:

@@ -10,10 +10,10 @@ falling below zero (``free3d``); both are located by root finding. The loop and 
 statuses are ``solver.tracker.Tracker``'s (``try_update`` never raises); this module gives
 its 3-D hooks.
 
-With ``integrator='fast'`` the warm step of a wrapped pose is the compiled one
-(``kernels.warm``, through ``fast3d``), and ``run`` answers a stream of angles in the compiled
-loop (``kernels.track``); cold starts, lift-off, touchdown, free strands and failed steps
-take the reference path either way.
+With ``integrator='fast'`` the warm update is the compiled one (``loop3d.step``, through
+``fast3d``), wrapped or free, across lift-off and touchdown, and the transition's angle is
+located compiled too (``loop3d.locate``); ``run`` answers a stream of angles in the compiled
+loop (``loop3d.track``). Cold starts and failed steps take the reference path either way.
 """
 
 from __future__ import annotations
@@ -72,15 +72,14 @@ class Tracker3D(Tracker):
     def _warm(self, theta: float, last: Pose3) -> Pose3:
         model = self.model
         tol = free3d.GAP_TOL * model.profile.l0
+        if self.integrator == FAST:
+            return fast3d.step_pose(model, self.bundles, theta, last, self.previous)
         if not last.in_contact:
             free, g = free3d.straight(model, theta)
             if g >= -tol:
                 return free
             z, ev, its = model.newton(free.chart, np.array(free.z), theta,
                                       max_iter=WARM_MAX_ITER)
-        elif self.integrator == FAST:
-            return self._checked(theta, fast3d.warm_pose(model, self.bundles, theta, last,
-                                                         self.previous))
         else:
             z0 = np.array(last.z) + (theta - last.theta) * np.array(last.dz_dtheta)
             z, ev, its = model.newton(last.chart, z0, theta, max_iter=WARM_MAX_ITER)
@@ -105,6 +104,8 @@ class Tracker3D(Tracker):
         return free3d.solve(self.model, theta)
 
     def _locate(self, theta_a: float, theta_b: float) -> float:
+        if self.integrator == FAST:
+            return fast3d.locate(self.bundles, theta_a, theta_b)
         return free3d.locate_transition(self.model, theta_a, theta_b)
 
     @staticmethod
@@ -139,8 +140,9 @@ def warm_up() -> None:
     """
     Run every compiled function of the 3-D path once (compiles them with numba).
 
-    A strand over a sphere and over an oblique circular cylinder, each across its lift-off,
-    through the per-sample warm step and the compiled loop (``tools.compile``).
+    A strand over a sphere and over an oblique circular cylinder, each up across its
+    lift-off and back down across its touchdown, through the per-sample step (the
+    transitions located) and the compiled loop (``tools.compile``).
     """
     from .drive import JointDrive
     from .surfaces import Cylinder, Sphere
@@ -151,11 +153,12 @@ def warm_up() -> None:
     drive = JointDrive([0.02, 0.045, 0.012], [-0.015, 0.0, -0.004], axis, 0.11, 0.005, 0.01,
                        ref / np.linalg.norm(ref))
     prof = curved_parabola(0.006, 0.65, 0.16, 0.3)
-    theta = np.arange(-0.2, 2.0, 0.05)
+    theta = np.concatenate([np.arange(-0.2, 2.0, 0.05), np.arange(2.0, 0.9, -0.05)])
+    tilted = np.array([0.2, 0.0, 1.0]) / math.sqrt(1.04)
     for surface, hint in ((Sphere([0.0, 0.0, 0.003], 0.03), None),
-                          (Cylinder([0.0, 0.0, 0.0], [0.0, 0.6, 0.8], 0.03), [0.0, 0.0, 1.0])):
+                          (Cylinder([0.0, 0.0, 0.0], tilted, 0.03), [0.0, 0.0, 1.0])):
         model = Model3D(surface, prof, drive, wrap_axis=hint)
         tracker = Tracker3D(model, integrator='fast')
-        for th in theta[:3]:
+        for th in theta:
             tracker.try_update(th)
-        tracker.run(theta[3:])
+        Tracker3D(model, integrator='fast').run(theta)
