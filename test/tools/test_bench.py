@@ -52,10 +52,12 @@ def test_bench_smoke_runs_and_is_finite():
 def check_geodesic(data):
     """Check the 3-D solver's keys: finite and positive (no speed assertions)."""
     for key in ('sphere', 'cylinder'):
-        assert math.isfinite(data['geodesic.us_per_sample'][key]), key
-        assert data['geodesic.us_per_sample'][key] > 0, key
+        for figure in ('us_per_sample', 'free_ratio', 'across_ratio'):
+            assert math.isfinite(data[f'geodesic.{figure}'][key]), (figure, key)
+            assert data[f'geodesic.{figure}'][key] > 0, (figure, key)
     assert math.isfinite(data['geodesic.plane_ratio']) and data['geodesic.plane_ratio'] > 0
     g = data['geodesic'] if 'geodesic' in data else data['details']['geodesic']
+    # the free and the across streams too: every sample but the first compiled
     assert all(f > 0.9 for f in g['compiled_fraction'].values()), g['compiled_fraction']
     for tool in ('mujoco', 'opensim'):  # timed beside ours when installed: the same path
         for rel in g.get(f'{tool}_length_rel', {}).values():

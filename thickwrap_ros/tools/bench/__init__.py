@@ -39,8 +39,10 @@ Measured side by side in one run on this machine:
     item 8 (the last 5 minutes of 10 by default);
 11. the 3-D solver's compiled path (``geodesic``; ``--geodesic-only`` runs just this):
     ``geodesic.us_per_sample`` on a sphere and a cylinder, ``geodesic.plane_ratio`` (the
-    cross-section case over the planar solver), and MuJoCo's tendon and OpenSim's
-    ``Scholz2015GeometryPath`` on the same thin geometry when they are installed.
+    cross-section case over the planar solver), a free stream and one across lift-off and
+    touchdown over the wrapped one (``geodesic.free_ratio``, ``geodesic.across_ratio``), and
+    MuJoCo's tendon and OpenSim's ``Scholz2015GeometryPath`` on the same thin geometry when
+    they are installed.
 """
 
 from __future__ import annotations
@@ -141,7 +143,9 @@ def run_kernel(smoke: bool) -> dict:
 def geodesic_keys(g: dict) -> dict:
     """Return the ``bench --json`` keys of the 3-D solver's figures."""
     return {'geodesic.us_per_sample': g['us_per_sample'],
-            'geodesic.plane_ratio': g['plane_ratio']}
+            'geodesic.plane_ratio': g['plane_ratio'],
+            'geodesic.free_ratio': g['free_ratio'],
+            'geodesic.across_ratio': g['across_ratio']}
 
 
 def run_pair(smoke: bool, pair_seconds: float = 15.0, pair_rounds: int = 2) -> dict:

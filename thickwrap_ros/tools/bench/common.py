@@ -26,8 +26,10 @@ def node_executable() -> str:
     )
 
 
-def abduction(rate_hz: float, seconds: float, freq: float = 0.5, top_deg: float = 80.0):
-    """Return (theta, theta_dot) of the abduction cycle 0 -> top -> 0, sampled at rate_hz."""
+def abduction(rate_hz: float, seconds: float, freq: float = 0.5, top_deg: float = 80.0,
+              bottom_deg: float = 0.0):
+    """Return (theta, theta_dot) of the abduction cycle bottom -> top -> bottom at rate_hz."""
     t = np.arange(int(rate_hz * seconds)) / rate_hz
-    theta, theta_dot, _ = motion.abduction(t, 0.0, math.radians(top_deg), freq)
+    theta, theta_dot, _ = motion.abduction(t, math.radians(bottom_deg), math.radians(top_deg),
+                                           freq)
     return theta, theta_dot

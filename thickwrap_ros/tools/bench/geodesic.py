@@ -10,6 +10,14 @@ alternating), each the median over the pieces:
   the thin strand lifts off at 76 deg), wrapped at every sample, after the first (cold)
   sample, which is not timed; ``thin_us_per_sample`` the same with b = 0, the geometry the
   baselines get;
+- ``free_us_per_sample``, ``free_ratio``: the thick strand's compiled loop on a stream that
+  stays free (``FREE_DEG``: the abduction 100 -> 120 -> 100 deg, clear of the surface by
+  2-10 mm), and its median piece over the wrapped stream's piece taken beside it;
+  ``across_us_per_sample``, ``across_ratio``: on a stream across lift-off and touchdown
+  (``ACROSS_DEG``: 70 -> 100 -> 70 deg, the thick strand lifts off near 88 deg; each
+  transition located to 1e-12 rad, ``across_transitions`` of them in a round), the mean
+  over its pieces (the transitions fall in a few of them) over the wrapped stream's mean
+  over the same pieces;
 - ``plane_ratio``: the compiled loop on the cross-section case (the thesis deltoid as an
   elliptic cylinder along the hinge axis) over the planar solver's compiled loop
   (``FastChannel.run``, lean; it also runs the stream rules, the activation and the Hill
@@ -48,6 +56,9 @@ CHUNK = 250
 L0, RADIUS = 0.16, 0.03
 #: The top of the abduction [deg]: the strand stays wrapped on both surfaces.
 TOP_DEG = 70.0
+#: (bottom, top) [deg] of the stream that stays free, and of the one across lift-off and
+#: touchdown.
+FREE_DEG, ACROSS_DEG = (100.0, 120.0), (70.0, 100.0)
 
 
 def oblique_drive() -> JointDrive:
@@ -85,15 +96,18 @@ def plane_models():
 
 
 class Ours:
-    """The compiled 3-D loop over pieces of a stream (``Tracker3D.run``)."""
+    """The compiled 3-D loop over pieces of a stream (``Tracker3D.run``), its own or theirs."""
 
-    def __init__(self, model, theta):
+    def __init__(self, model, theta, own=None):
+        self.theta = own
+        theta = theta if own is None else own
         self.tracker = Tracker3D(model, integrator='fast')
         self.tracker.try_update(theta[0])
         self.length = np.full(len(theta), math.nan)
         self.compiled = 0
 
     def run(self, theta, lo, hi):
+        theta = theta if self.theta is None else self.theta
         out = self.tracker.run(theta[lo:hi])
         self.length[lo:hi] = out.length
         self.compiled += out.compiled
@@ -256,11 +270,23 @@ def interleaved(runners: dict, theta, chunk: int = CHUNK) -> dict:
     return times
 
 
-def _runners(theta, drive, thick, thin, osim, plane3d, spec) -> dict:
+def streams(seconds: float) -> dict:
+    """Return the wrapped (0 -> TOP_DEG -> 0), the free and the across streams' angles."""
+    return {'': abduction(1000.0, seconds, top_deg=TOP_DEG)[0],
+            '_free': abduction(1000.0, seconds, top_deg=FREE_DEG[1],
+                               bottom_deg=FREE_DEG[0])[0],
+            '_across': abduction(1000.0, seconds, top_deg=ACROSS_DEG[1],
+                                 bottom_deg=ACROSS_DEG[0])[0]}
+
+
+def _runners(angles, drive, thick, thin, osim, plane3d, spec) -> dict:
     """Return the runners of one round, each after its first (cold) sample."""
     runners = {}
+    theta = angles['']
     for name, (surface, hint) in surfaces().items():
-        runners[name] = Ours(Model3D(surface, thick, drive, wrap_axis=hint), theta)
+        model = Model3D(surface, thick, drive, wrap_axis=hint)
+        for stream, own in angles.items():
+            runners[f'{name}{stream}'] = Ours(model, theta, own)
         runners[f'{name}_thin'] = Ours(Model3D(surface, thin, drive, wrap_axis=hint), theta)
         if importlib.util.find_spec('mujoco') is not None:
             sides = _sides(runners[f'{name}_thin'].tracker.model, theta)
@@ -278,7 +304,8 @@ def _runners(theta, drive, thick, thin, osim, plane3d, spec) -> dict:
 
 def bench_geodesic(seconds: float = 4.0, rounds: int = 3) -> dict:
     """Time the cases of the module docstring side by side; return the figures."""
-    theta, _ = abduction(1000.0, seconds, top_deg=TOP_DEG)
+    angles = streams(seconds)
+    theta = angles['']
     drive = oblique_drive()
     thick, thin = curved_parabola(0.006, 0.65, L0, 0.3), constant(0.0, L0)
     osim = _opensim()
@@ -286,10 +313,11 @@ def bench_geodesic(seconds: float = 4.0, rounds: int = 3) -> dict:
     pieces: dict = {}
     lengths: dict = {}
     compiled: dict = {}
-    first = theta[:CHUNK // 5]  # untimed: numba loads its cache on a kernel's first call
-    interleaved(_runners(first, drive, thick, thin, osim, plane3d, spec), first)
+    transitions: dict = {}
+    first = {k: v[:CHUNK // 5] for k, v in angles.items()}  # untimed: numba loads its cache
+    interleaved(_runners(first, drive, thick, thin, osim, plane3d, spec), first[''])
     for _ in range(rounds):
-        runners = _runners(theta, drive, thick, thin, osim, plane3d, spec)
+        runners = _runners(angles, drive, thick, thin, osim, plane3d, spec)
         got = interleaved(runners, theta)
         for key, v in got.items():
             pieces.setdefault(key, []).extend(v)
@@ -298,6 +326,7 @@ def bench_geodesic(seconds: float = 4.0, rounds: int = 3) -> dict:
                 lengths[key] = r.length
             if isinstance(r, Ours):
                 compiled[key] = r.compiled / (len(theta) - 1)
+                transitions[key] = len(r.tracker.transitions)
     med = {k: statistics.median(v) for k, v in pieces.items()}
     out = {
         'samples': len(theta) - 1, 'rounds': rounds, 'chunk': CHUNK,
@@ -310,6 +339,12 @@ def bench_geodesic(seconds: float = 4.0, rounds: int = 3) -> dict:
         'plane_ratio_fast': statistics.median(
             a / b for a, b in zip(pieces['plane3d'], pieces['planar_fast'])),
         'compiled_fraction': compiled,
+        'free_us_per_sample': {k: med[f'{k}_free'] for k in surfaces()},
+        'free_ratio': {k: statistics.median(
+            a / b for a, b in zip(pieces[f'{k}_free'], pieces[k])) for k in surfaces()},
+        'across_us_per_sample': {k: statistics.mean(pieces[f'{k}_across']) for k in surfaces()},
+        'across_ratio': {k: sum(pieces[f'{k}_across']) / sum(pieces[k]) for k in surfaces()},
+        'across_transitions': {k: transitions[f'{k}_across'] for k in surfaces()},
     }
     for tool in ('mujoco', 'opensim'):
         keys = [k for k in surfaces() if f'{k}_{tool}' in med]
@@ -335,6 +370,11 @@ def print_geodesic(g: dict) -> None:
                          f'{tool} {g[f"{tool}_ratio"][k]:.2f}, lengths within '
                          f'{g[f"{tool}_length_rel"][k]:.1e})')
         print(line)
+    for k in g['us_per_sample']:
+        print(f'  {k:9s} free stream {g["free_us_per_sample"][k]:6.2f} us (over wrapped '
+              f'{g["free_ratio"][k]:.2f}), across lift-off and touchdown '
+              f'{g["across_us_per_sample"][k]:6.2f} us (over wrapped {g["across_ratio"][k]:.2f}; '
+              f'{g["across_transitions"][k]} transitions a round)')
     print(f'  plane case {g["plane_us_per_sample"]:.2f} us against the planar solver '
           f'{g["planar_us_per_sample"]["lean"]:.2f} us (lean): plane_ratio '
           f'{g["plane_ratio"]:.2f}; against fast {g["planar_us_per_sample"]["fast"]:.2f} us: '
