@@ -19,10 +19,11 @@ free last pose alike:
 straight strand's gap (``straight3d.gap_at``) to ``free3d.TRANSITION_TOL`` by Brent's
 bracketed method (``solver.brent``), as ``free3d.locate_transition`` by scipy's ``brentq``.
 Brent's method rather than bisection: the gap is smooth and has a simple root across a
-transition, where the secant and inverse quadratic steps converge superlinearly, about 8-10
-gap evaluations from a 1 kHz bracket against bisection's 30 (each gap is some 90
-closest-point solves), and it keeps the bracket (bisection where an interpolated step would
-leave it), so a root is always found to the tolerance.
+transition, where the secant and inverse quadratic steps converge superlinearly: 5-6 gap
+evaluations, the bracket's two ends included, from a bracket of 1 to 20 mrad on the test
+sweeps, against bisection's 32 from 1 mrad (each gap is some 150 closest-point solves); and
+it keeps the bracket (bisection where an interpolated step would leave it), so a root is
+always found to the tolerance.
 
 ``track`` runs ``step`` over a stream of angles and stops at the first sample it does not
 answer, for the reference path to take it (``fast3d.run``): an angle that is not finite,
