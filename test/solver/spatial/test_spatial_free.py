@@ -135,7 +135,7 @@ def test_a_free_stream_is_bounded_from_the_last_pose_and_never_above_the_gap(nam
     tracker = Tracker3D(model, integrator='fast')
     skipped = 0
     last = None
-    for th in FREE[::4]:
+    for th in FREE[::-4]:  # toward the surface: the gap shrinks, the bound must keep below it
         pose = tracker.try_update(th).sample.pose
         assert not pose.in_contact
         gap = free3d.straight(model, th)[1]
@@ -143,7 +143,7 @@ def test_a_free_stream_is_bounded_from_the_last_pose_and_never_above_the_gap(nam
         if last is not None and pose.s_ob == last.s_ob:  # the gap was not evaluated
             skipped += 1
         last = pose
-    assert skipped > 0.8 * len(FREE[::4])
+    assert skipped > 0.8 * len(FREE[::-4])
     # the free pose's cross-section direction is perpendicular to its strand
     assert abs(np.dot(pose.e_pb, pose.e_cb)) < 1e-12
 
