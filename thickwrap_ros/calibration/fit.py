@@ -11,9 +11,14 @@ the file's order).
 - The targets are ``targets.read_target``'s tables, in metres: a row with a moment arm
   over 0.2 m or a length over 2 m in magnitude is refused (a table in millimetres).
 - ``--free`` takes keys of the model-file schema (``model.schema.KEYS``); a point key
-  (``origin``, ``joint.centre``) frees both coordinates. A bare muscle key is freed for
-  every fitted muscle, ``NAME.key`` for that one. The priors are ``priors``'; ``--bound
-  NAME=low:high`` replaces one.
+  (``origin``, ``joint.centre``) frees both coordinates, or all three (x, y, z) in a 3-D
+  muscle. A bare muscle key is freed for every fitted muscle, ``NAME.key`` for that one.
+  The priors are ``priors``'; ``--bound NAME=low:high`` replaces one.
+- A 3-D model file (``model.spatial_file``: README, "A 3-D model") is fitted as a planar
+  one, its muscles swept by ``Tracker3D``; it frees ``insertion_axial`` and a sphere's
+  ``centre`` besides, and the written file keeps its 3-D keys (``joint.axis``,
+  ``joint.reference``, the shapes, z). A direction (``joint.axis``, ``joint.reference``, a
+  cylinder's ``axis``) is fixed by the file and refused by name.
 - The problem and its solve are ``problem``'s. When least_squares stops on its cap of
   evaluations (``--max-nfev``, status 0) rather than on a tolerance, the command still
   writes the model where it stopped, says that the fit did not converge and exits 3
@@ -128,7 +133,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         'fit', help='fit muscle geometry (and the shared joint and head) to moment-arm tables'
     )
-    p.add_argument('--config', required=True, help='model file (model_file schema)')
+    p.add_argument('--config', required=True,
+                   help='model file (model_file schema), planar or 3-D')
     p.add_argument(
         '--muscle',
         required=True,
@@ -144,9 +150,10 @@ def add_parser(sub) -> None:
     p.add_argument(
         '--free',
         required=True,
-        help='comma-separated keys to fit: muscle keys (origin frees x and y; bare: every '
-        'fitted muscle, NAME.key: that one), joint.centre, joint.rhythm, '
-        'SURFACE.a1 / .a2 / .radius',
+        help='comma-separated keys to fit: muscle keys (origin frees x and y, and z in a 3-D '
+        'muscle; insertion_axial in a 3-D muscle; bare: every fitted muscle, NAME.key: that '
+        'one), joint.centre, joint.rhythm, SURFACE.a1 / .a2 / .radius, a sphere or an '
+        'outline SURFACE.centre, an outline SURFACE.scale',
     )
     p.add_argument('--out', required=True, help='fitted model file (YAML)')
     p.add_argument(

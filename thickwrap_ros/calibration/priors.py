@@ -5,15 +5,19 @@ The ranges keep the geometry anatomical: attachment boxes by muscle (``ATTACHMEN
 thickness within the range imaging reports (``IMAGING``), the head's radius of curvature
 and the joint centre near the head's centre. ``MUSCLE_PRIORS`` and ``SHARED_PRIORS`` are
 keyed by the model-file schema's keys (``model.schema.KEYS``); a test keeps them so. A
-muscle key without a prior cannot be freed. ``fit --bound key=low:high`` replaces any
-range.
+muscle key without a prior cannot be freed, nor a surface field outside
+``SURFACE_FIELDS``. ``fit --bound key=low:high`` replaces any range.
+
+A 3-D muscle (``model.spatial_file.is_spatial``) frees a point's three coordinates (x, y,
+z) and its ``insertion_axial``; its ends take ranges about the start, not the planar boxes
+of ``ATTACHMENTS`` (``bounds_for``).
 """
 
 from __future__ import annotations
 
 from typing import NamedTuple
 
-from ..model import model_file as mf
+from ..model import model_file as mf, spatial_file
 
 
 class Bound(NamedTuple):
@@ -124,8 +128,15 @@ ATTACHMENTS = {
 }
 
 
+#: Why a 3-D muscle's ends take ranges about the start rather than ``ATTACHMENTS``.
+SPATIAL_ENDS = ("a 3-D muscle's ends may be via points of a path (config/shoulder_3d.yaml: "
+                "MoBL-ARMS' DELT2-P3 and its humeral point) and the boxes are planar")
+
+
 def _attachment(spec, key):
-    """Return the anatomical box of ``ATTACHMENTS`` for the muscle's name, or None."""
+    """Return the anatomical box of ``ATTACHMENTS`` for the muscle's name, or None (3-D)."""
+    if spec.spatial:
+        return None
     for pattern, table in ATTACHMENTS.items():
         if pattern in spec.name and key in table:
             b = table[key]
@@ -135,8 +146,13 @@ def _attachment(spec, key):
 
 def _origin(spec, v, rest_length):
     box = _attachment(spec, 'origin')
+    if box:
+        return box
     why = 'within 2 cm of the start; outside the surface'
-    return box or [Bound(c - 0.02, c + 0.02, why) for c in v]
+    if spec.spatial:
+        return [Bound(float(c) - 0.02, float(c) + 0.02, f'{why} ({SPATIAL_ENDS})')
+                for c in spatial_file.point3(v)]
+    return [Bound(c - 0.02, c + 0.02, why) for c in v]
 
 
 def _insertion_distance(spec, v, rest_length):
@@ -145,8 +161,16 @@ def _insertion_distance(spec, v, rest_length):
 
 
 def _insertion_offset(spec, v, rest_length):
+    if spec.spatial:
+        return [Bound(v - 0.03, v + 0.03,
+                      f'within 3 cm of the start along reference x axis ({SPATIAL_ENDS})')]
     return _attachment(spec, 'insertion_offset') or [
         Bound(-0.03, 0.03, 'within 3 cm of the humeral axis')]
+
+
+def _insertion_axial(spec, v, rest_length):
+    return [Bound(v - 0.03, v + 0.03, f'within 3 cm of the start along joint.axis '
+                  f'({SPATIAL_ENDS})')]
 
 
 def _thickness(key):
@@ -166,11 +190,13 @@ def _l0(spec, v, rest_length):
 
 
 #: The prior of each muscle key ``fit`` may free: (spec, start value, rest length) -> Bounds
-#: (two for a point). The keys are the model-file schema's ``<muscle>`` keys.
+#: (two for a point, three for a 3-D muscle's). The keys are the model-file schema's
+#: ``<muscle>`` keys.
 MUSCLE_PRIORS = {
     'origin': _origin,
     'insertion_distance': _insertion_distance,
     'insertion_offset': _insertion_offset,
+    'insertion_axial': _insertion_axial,
     'l0': _l0,
     'b0': _thickness('b0'),
     'bmax': _thickness('bmax'),
@@ -207,22 +233,51 @@ OUTLINE_SCALE = (0.85, 1.15, 'within 15 % of the measured size: the cuff over th
 #: A surface's radius of curvature (``radius``, ``a1``, ``a2``) [m].
 SURFACE_PRIOR = (0.018, 0.030, 'humeral head radius of curvature about 22-25 mm (Iannotti et '
                  'al. 1992, J Bone Joint Surg Am 74(4):491-500), with the cuff over it 18-30 mm')
+#: A 3-D model's joint centre and a sphere's centre: each coordinate within this of the
+#: other's start [m].
+CENTRE_SPAN = 0.01
+#: The fields of each surface shape that ``fit`` may free. A direction (a cylinder's
+#: ``axis``, ``major_axis``) is not; nor is a cylinder's ``centre``, which along the axis
+#: changes nothing.
+SURFACE_FIELDS = {
+    'ellipse': ('a1', 'a2'),
+    'circle': ('radius',),
+    'outline': ('centre', 'scale'),
+    'sphere': ('centre', 'radius'),
+    'cylinder': ('radius',),
+    'elliptic_cylinder': ('a1', 'a2'),
+}
+
+
+def _head_centre(spec) -> tuple:
+    """Return the centre of the muscle's surface in 3-D (the origin for a planar shape)."""
+    s = spec.surface
+    return tuple(float(c) for c in spatial_file.point3(s.centre)) if s.spatial else (0.0,) * 3
 
 
 def bounds_for(spec: mf.MuscleSpec, key: str, rest_length: float | None = None) -> list[Bound]:
     """
-    Return the bounds of one free key (two for a point), each with its reason.
+    Return the bounds of one free key (two or three for a point), each with its reason.
 
     - origin, insertion_distance, insertion_offset: the anatomical box of ``ATTACHMENTS``
       when the muscle's name contains one of its keys; else the origin within 2 cm of the
       start value, the insertion within 3 cm of it (distance) and of the humeral axis
       (offset). The loader refuses an end inside the surface, so such a trial point is
       rejected whatever the box.
+    - a 3-D muscle: each of the origin's x, y, z within 2 cm of the start, and
+      insertion_distance, insertion_offset and insertion_axial (the insertion's components
+      along reference, reference x axis and axis, ``solver.spatial.drive``) each within
+      3 cm of the start. The boxes of ``ATTACHMENTS`` are planar (the head at the origin)
+      and its ends may be a path's via points, as in ``config/shoulder_3d.yaml``.
     - thickness (b0, bmax, b, b_e): the imaging range of ``IMAGING`` when the muscle's name
       contains one of its keys, else 0 to twice the start value.
     - joint.centre (shared by every muscle): within 1 cm of the head's centre (the frame's
       origin); the glenohumeral centre of rotation stays within a few mm of the head's
-      geometric centre (Poppen and Walker 1976, J Bone Joint Surg Am 58(2):195-200).
+      geometric centre (Poppen and Walker 1976, J Bone Joint Surg Am 58(2):195-200). With
+      a 3-D muscle: x, y and z, each within 1 cm (``CENTRE_SPAN``) of the centre of its
+      surface (a sphere's, a cylinder's; the origin for a planar shape).
+    - a sphere's centre (shared): x, y and z, each within 1 cm of the joint centre, for the
+      same reason.
     - the surface's radius, a1, a2 (shared): 18 to 30 mm, the humeral head's radius of
       curvature with the rotator cuff over it; an outline's centre within 5 mm of each
       start coordinate and its scale within 15 % of the start (``OUTLINE_CENTRE``,
@@ -236,8 +291,17 @@ def bounds_for(spec: mf.MuscleSpec, key: str, rest_length: float | None = None) 
 
     ``fit --bound key=low:high`` replaces any of these.
     """
+    if key == 'joint.centre' and spec.spatial:
+        return [Bound(c - CENTRE_SPAN, c + CENTRE_SPAN, f'{axis}: {_CENTRE}')
+                for axis, c in zip('xyz', _head_centre(spec))]
     if key in SHARED_PRIORS:
         return list(SHARED_PRIORS[key])
+    if key == spec.surface.name + '.centre' and spec.surface.shape == 'sphere':
+        j = [float(c) for c in spatial_file.point3(spec.joint.centre)]
+        why = ('within 1 cm of the joint centre: the centre of rotation stays within a few mm '
+               "of the head's centre (Poppen and Walker 1976)")
+        return [Bound(c - CENTRE_SPAN, c + CENTRE_SPAN, f'{axis}: {why}')
+                for axis, c in zip('xyz', j)]
     if key == spec.surface.name + '.centre' and spec.surface.shape == 'outline':
         low, high, why = OUTLINE_CENTRE
         return [Bound(c + low, c + high, f'centre: {why}') for c in spec.surface.centre]
@@ -246,9 +310,14 @@ def bounds_for(spec: mf.MuscleSpec, key: str, rest_length: float | None = None) 
         s = spec.surface.scale
         return [Bound(low * s, high * s, f'scale: {why}')]
     if key.startswith(spec.surface.name + '.'):
+        field = key.split('.', 1)[1]
+        if field not in SURFACE_FIELDS[spec.surface.shape] or field == 'centre':
+            raise mf.ModelFileError(f'{key} cannot be fitted (a {spec.surface.shape} frees '
+                                    f'{", ".join(SURFACE_FIELDS[spec.surface.shape])})')
         low, high, why = SURFACE_PRIOR
-        return [Bound(low, high, f'{key.split(".", 1)[1]}: {why}')]
+        return [Bound(low, high, f'{field}: {why}')]
     prior = MUSCLE_PRIORS.get(key)
     if prior is None:
         raise mf.ModelFileError(f'{spec.name}.{key} cannot be fitted')
-    return prior(spec, spec.block()[key], rest_length)
+    value = spec.insertion_axial if key == 'insertion_axial' else spec.block()[key]
+    return prior(spec, value, rest_length)

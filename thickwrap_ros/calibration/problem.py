@@ -12,6 +12,12 @@ The least-squares problem of ``fit``: free keys, residuals, and the solve.
   the node runs. A geometry the model cannot represent (an end inside the surface, a
   failed solve) gives a large constant residual (``PENALTY``), which the trust region
   rejects.
+- A 3-D muscle (``model.spatial_file``) is swept the same way by ``solver.spatial``'s
+  ``Tracker3D``: l = l0 (1 + eps), the strain eps the fourth unknown of the pose (thesis
+  section 6.6), and r = -dl/dtheta = -l0 deps/dtheta from the velocity level
+  dz/dtheta = -G_z^-1 G_p (Eq. 6.45, 6.51; ``solver.spatial.solve3d``). Its points
+  have three coordinates to free, and its ``insertion_axial`` and a sphere's centre can be
+  freed besides (``priors``).
 - The solver is ``scipy.optimize.least_squares`` (trust-region reflective) with bounds;
   the Jacobian is one-sided differences taken toward the side where the model solves.
 """
@@ -25,10 +31,12 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import least_squares
 
-from .priors import Bound, bounds_for, GEOMETRY_KEYS
+from .priors import Bound, bounds_for, GEOMETRY_KEYS, SURFACE_FIELDS
 from .targets import Target
 from ..model import model_file as mf, spatial_file
 from ..solver.pose import SolveError
+from ..solver.spatial import tracker3d
+from ..solver.spatial.surfaces import SurfaceError
 from ..solver.tracker import Tracker
 
 #: Residual scales: the goals of the shoulder preset (moment-arm RMS 1 mm, length RMS 2 mm).
@@ -40,6 +48,9 @@ PENALTY = 1e3
 DIFF_STEP = 1e-6
 #: The tracker warm-starts over steps up to this size (the tables are 10 degrees apart).
 MAX_JUMP = math.radians(15.0)
+#: What a tracker raises at an angle it cannot solve: a failed solve or a pose outside the
+#: model (``OutOfRange``, ``OutOfRange3``), or a 3-D geometry the surface cannot take.
+UNSOLVED = (SolveError, SurfaceError)
 
 
 class Sweep(NamedTuple):
@@ -50,28 +61,47 @@ class Sweep(NamedTuple):
     in_contact: np.ndarray
 
 
+def tracker(spec: mf.MuscleSpec, thin: bool = False, integrator: str = 'auto') -> Tracker:
+    """
+    Return the tracker of a sweep: warm-started over steps up to ``MAX_JUMP``.
+
+    A planar muscle's is the planar ``Tracker`` over ``spec.model(integrator)``; a 3-D
+    muscle's (``spatial_file.is_spatial``) the ``Tracker3D`` over its ``Model3D``, with the
+    compiled warm step (``integrator='fast'``, ``solver.spatial.kernels.warm``) unless
+    ``integrator`` is 'reference' (scipy's DOP853 along the geodesic, ``wrap3d``) or numba
+    is not installed (``tracker3d.integrator_of``, as the node's tracker).
+    """
+    m = spec.thin() if thin else spec
+    if not m.spatial:
+        return Tracker(m.model(integrator), max_jump=MAX_JUMP)
+    return tracker3d.Tracker3D(m.model3d(), max_jump=MAX_JUMP,
+                               integrator=tracker3d.integrator_of(integrator))
+
+
 def sweep(spec: mf.MuscleSpec, angles, thin: bool = False, integrator: str = 'auto') -> Sweep:
     """
     Warm-started sweep over ascending angles; raise SolveError where it cannot solve.
 
     An angle whose cold solve fails (the thin-string start with its thickness continuation
     does not always reach a pose that a warm start does) is solved again by a second
-    tracker coming down from the angles above it.
+    tracker coming down from the angles above it. A 3-D muscle is swept the same way by
+    ``Tracker3D`` (``tracker``); its poses outside the model (``OutOfRange3``, a
+    ``SolveError``) and its degenerate geometries (``SurfaceError``: O, I and the sphere's
+    centre collinear) count as angles it cannot solve.
     """
-    model = spec.thin_model(integrator) if thin else spec.model(integrator)
     out = [None] * len(angles)
-    tr = Tracker(model, max_jump=MAX_JUMP)
+    tr = tracker(spec, thin, integrator)
     for k, th in enumerate(angles):
         try:
             out[k] = _row(tr.update(float(th)))
-        except SolveError:
+        except UNSOLVED:
             tr.reset()
     if any(r is None for r in out):
-        tr = Tracker(model, max_jump=MAX_JUMP)
+        tr = tracker(spec, thin, integrator)
         for k in range(len(angles) - 1, -1, -1):
             try:
                 smp = tr.update(float(angles[k]))
-            except SolveError:
+            except UNSOLVED:
                 if out[k] is None:
                     raise
                 tr.reset()
@@ -102,8 +132,35 @@ class Param(NamedTuple):
         return base if self.index is None else f'{base}[{self.index}]'
 
 
-def _muscle_params(spec: mf.MuscleSpec, key: str, rest_length: float | None) -> list[Param]:
+def _muscle_block(spec: mf.MuscleSpec) -> dict:
+    """
+    Return a muscle's block as ``fit`` sees it.
+
+    For a 3-D muscle the origin has three components and ``insertion_axial`` is a key even
+    where it is 0 (the file leaves both out then).
+    """
     block = spec.block()
+    if spec.spatial:
+        block['origin'] = [float(c) for c in spatial_file.point3(spec.origin)]
+        block['insertion_axial'] = spec.insertion_axial
+    return block
+
+
+def _surface_block(surface: mf.SurfaceSpec) -> dict:
+    """Return a surface's block as ``fit`` sees it: a 3-D shape's centre with three components."""
+    block = surface.block()
+    if surface.spatial:
+        block['centre'] = [float(c) for c in spatial_file.point3(surface.centre)]
+    return block
+
+
+def _muscle_params(spec: mf.MuscleSpec, key: str, rest_length: float | None) -> list[Param]:
+    block = _muscle_block(spec)
+    if key == 'insertion_axial' and not spec.spatial:
+        raise mf.ModelFileError(
+            f'--free: {spec.name}.insertion_axial: {spec.name} is planar (its insertion lies in '
+            'the plane); a 3-D model file (joint.axis, a 3-D surface or point) can free it'
+        )
     if key not in block:
         raise mf.ModelFileError(
             f'--free: {key!r} is not a key of {spec.name} '
@@ -115,6 +172,25 @@ def _muscle_params(spec: mf.MuscleSpec, key: str, rest_length: float | None) -> 
     if key == 'origin':
         return [Param(spec.name, key, k, b) for k, b in enumerate(bs)]
     return [Param(spec.name, key, None, bs[0])]
+
+
+def _surface_params(item: str, surface: mf.SurfaceSpec, users) -> list[Param]:
+    """Return the parameters of a surface's field (one per coordinate of its centre)."""
+    owner, _, key = item.rpartition('.')
+    fields = SURFACE_FIELDS[surface.shape]
+    if key not in fields:
+        why = ''
+        if key in ('axis', 'major_axis'):
+            why = ' (a direction is fixed by the file)'
+        elif key == 'centre' and key in surface.block():
+            why = f" (a {surface.shape}'s centre is fixed by the file)"
+        raise mf.ModelFileError(f'--free: {item}: {owner} has the fields {", ".join(fields)}{why}')
+    if not users:
+        raise mf.ModelFileError(f'--free: {item}: no fitted muscle wraps over {owner}')
+    bs = bounds_for(users[0], item)
+    if key == 'centre':  # a point: one parameter per coordinate
+        return [Param(owner, key, k, b) for k, b in enumerate(bs)]
+    return [Param(owner, key, None, bs[0])]
 
 
 @dataclass(frozen=True)
@@ -161,34 +237,26 @@ class Problem:
         rest_lengths = dict(rest_lengths or {})
         surfaces = {s.name: s for s in model.surfaces}
         params = []
+        # the joint's centre has z when a fitted muscle is 3-D; its bounds are that muscle's
+        lead = next((s for s in specs.values() if s.spatial), specs[muscles[0]])
         for item in free:
             owner, _, key = item.rpartition('.')
             if owner == 'joint':
                 if key not in ('centre', 'rhythm'):
+                    direction = key in ('axis', 'reference')
+                    why = ': a direction, fixed by the file' if direction else ''
                     raise mf.ModelFileError(
-                        f'--free: {item} cannot be fitted (joint.centre and joint.rhythm can)'
+                        f'--free: {item} cannot be fitted{why} (joint.centre and joint.rhythm '
+                        'can)'
                     )
-                bs = bounds_for(specs[muscles[0]], item)
+                bs = bounds_for(lead, item)
                 if key == 'centre':
                     params += [Param('joint', 'centre', k, b) for k, b in enumerate(bs)]
                 else:
                     params.append(Param('joint', 'rhythm', None, bs[0]))
             elif owner in surfaces:
-                fields = [k for k in surfaces[owner].block() if k != 'shape']
-                if surfaces[owner].shape == 'outline':  # its points are measured: place, size
-                    fields = ['centre', 'scale']
-                if key not in fields:
-                    raise mf.ModelFileError(
-                        f'--free: {item}: {owner} has the fields {", ".join(fields)}'
-                    )
                 users = [s for s in specs.values() if s.surface.name == owner]
-                if not users:
-                    raise mf.ModelFileError(f'--free: {item}: no fitted muscle wraps over {owner}')
-                bs = bounds_for(users[0], item)
-                if len(bs) == 2:  # a point: one parameter per coordinate
-                    params += [Param(owner, key, k, b) for k, b in enumerate(bs)]
-                else:
-                    params.append(Param(owner, key, None, bs[0]))
+                params += _surface_params(item, surfaces[owner], users)
             elif owner:
                 if owner not in specs:
                     raise mf.ModelFileError(
@@ -217,12 +285,14 @@ class Problem:
     def _value(self, model: mf.ModelFile, p: Param) -> float:
         if p.owner == 'joint':
             v = getattr(model.joint, p.key)
+            if p.key == 'centre':
+                v = spatial_file.point3(v)
             return float(v[p.index] if p.index is not None else v)
         for s in model.surfaces:
             if s.name == p.owner:
-                v = s.block()[p.key]
+                v = _surface_block(s)[p.key]
                 return float(v[p.index] if p.index is not None else v)
-        v = model.muscle(p.owner).block()[p.key]
+        v = _muscle_block(model.muscle(p.owner))[p.key]
         return float(v[p.index] if p.index is not None else v)
 
     def start(self) -> np.ndarray:
@@ -236,9 +306,9 @@ class Problem:
     def model_at(self, x) -> mf.ModelFile:
         """Return the model file with the free values x; every muscle is checked again."""
         joint = self.model.joint
-        centre = list(joint.centre)
+        centre = [float(c) for c in spatial_file.point3(joint.centre)]
         rhythm = joint.rhythm
-        surf = {s.name: s.block() for s in self.model.surfaces}
+        surf = {s.name: _surface_block(s) for s in self.model.surfaces}
         own = {n: {} for n in self.muscles}
         for p, v in zip(self.params, x):
             v = float(v)
@@ -253,20 +323,27 @@ class Problem:
             elif p.owner in surf:
                 surf[p.owner][p.key] = v
             elif p.index is not None:
-                pt = list(own[p.owner].get(p.key, self.model.muscle(p.owner).block()[p.key]))
+                block = _muscle_block(self.model.muscle(p.owner))
+                pt = list(own[p.owner].get(p.key, block[p.key]))
                 pt[p.index] = v
                 own[p.owner][p.key] = tuple(pt)
             else:
                 own[p.owner][p.key] = v
-        joint = replace(joint, centre=tuple(centre), rhythm=rhythm)
+        joint = replace(joint, centre=spatial_file.stored_point(tuple(centre)), rhythm=rhythm)
         surfaces = {}
         for s in self.model.surfaces:
             b = surf[s.name]
             if s.shape == 'outline':
                 surfaces[s.name] = replace(s, centre=tuple(b['centre']), scale=b['scale'])
                 continue
-            a1, a2 = (b['radius'], b['radius']) if s.shape == 'circle' else (b['a1'], b['a2'])
-            surfaces[s.name] = replace(s, a1=a1, a2=a2)
+            a1, a2 = (b['radius'], b['radius']) if 'radius' in b else (b['a1'], b['a2'])
+            if s.spatial:
+                moved = replace(s, a1=a1, a2=a2,
+                                centre=spatial_file.stored_point(tuple(b['centre'])))
+                spatial_file.check_surface(moved)
+                surfaces[s.name] = moved
+            else:
+                surfaces[s.name] = replace(s, a1=a1, a2=a2)
         muscles = tuple(
             replace(m, joint=joint, surface=surfaces[m.surface.name]).with_values(
                 **own.get(m.name, {})
@@ -335,8 +412,12 @@ def fit_model(
     over ARM_SCALE and LENGTH_SCALE (``residuals``), so a shared key (the head, J) is
     pulled by every muscle that uses it, with 1 mm of arm and 2 mm of length weighing
     the same whichever muscle they belong to.
+
+    Planar and 3-D muscles alike (a model file of either kind, or both): a 3-D muscle is
+    swept by ``Tracker3D`` (``tracker``; ``integrator`` 'reference' for its reference warm
+    step, anything else for the compiled one where numba is installed), and a geometry it
+    cannot pose at a target angle takes ``PENALTY`` as a planar one does.
     """
-    spatial_file.require_planar(model.muscles, 'fit')
     names = tuple(targets)
     rest = {n: None if t.length is None else float(t.length[0]) for n, t in targets.items()}
     prob = Problem.make(model, names, free, rest, overrides)

@@ -21,9 +21,8 @@ counter-clockwise about -axis (+z for the planar axis: the planar solver's sense
 cylinder, and the shorter way round, in the plane of O, I and the centre, on a sphere
 (``solver.spatial.geometry.chart_for``).
 
-``sweep``, the node and ``process`` solve 3-D muscles; ``fit`` takes planar models only
-(``require_planar`` refuses the others by name), and a running node keeps each muscle planar
-or 3-D as it started (``require_same_kind``).
+``sweep``, the node, ``process`` and ``fit`` solve 3-D muscles; a running node keeps each
+muscle planar or 3-D as it started (``require_same_kind``).
 
 Every bad value is a ``ConfigError`` naming the parameter: a zero direction, a reference
 or major axis not perpendicular to the axis, an end inside the surface. A direction whose
