@@ -1,5 +1,6 @@
 """``fit`` on a 3-D model file: free keys and priors, a recovered geometry, the written file."""
 
+import argparse
 import copy
 import os
 
@@ -7,7 +8,7 @@ import numpy as np
 import pytest
 
 from support import CONFIG, one_line
-from thickwrap_ros.calibration import priors, problem, report
+from thickwrap_ros.calibration import fit, priors, problem, report
 from thickwrap_ros.calibration.targets import read_target
 from thickwrap_ros.model import model_file as mf
 from thickwrap_ros.model.presets import load_model
@@ -133,7 +134,7 @@ def test_a_3d_fit_recovers_a_changed_geometry(model, changed):
     prob, x_true, target = changed
     assert np.min(np.abs(prob.start() - x_true)[2:]) >= 1e-3  # the start is off
     res = problem.fit_model(model, {MUSCLE: target}, FREE, max_nfev=100)
-    assert res.converged, res.message
+    assert res.converged and res.solvable, (res.message, res.unsolved)
     assert res.names == prob.names
     np.testing.assert_allclose(res.x, x_true, rtol=0, atol=RECOVERY_ATOL)
     e = report.errors(res.sweep, target)
@@ -157,7 +158,7 @@ def test_the_written_3d_fit_reloads_as_3d_and_reproduces_its_residuals(model, ch
     bump = 5e-4 * np.sin(np.radians(ANGLES) * np.pi / np.radians(120.0))
     target = changed_target._replace(moment_arm=changed_target.moment_arm + bump)
     res = problem.fit_model(model, {MUSCLE: target}, FREE, max_nfev=100)
-    assert res.converged, res.message
+    assert res.converged and res.solvable, (res.message, res.unsolved)
     fitted_res = problem.residuals(res.spec, target)
     assert np.sqrt(np.mean(fitted_res ** 2)) > 0.01  # 10 um of arm: something to reproduce
     path = tmp_path / 'fitted.yaml'
@@ -240,3 +241,29 @@ def test_fit_command_refuses_joint_axis_in_one_line(cli, tmp_path):
     assert r.returncode == 2, r.stderr
     assert 'joint.axis cannot be fitted: a direction' in one_line(r.stderr)
     assert not out.exists()
+
+
+def test_a_fitted_muscle_that_fails_the_trial_solve_is_named(model):
+    """``unsolvable``: a geometry the node and sweep refuse (b0 = 10 mm, O 8.7 mm clear)."""
+    assert problem.unsolvable(model, [MUSCLE]) == ()
+    thick = model.with_muscle(model.muscle(MUSCLE).with_values(b0=0.01))
+    why = problem.unsolvable(thick, [MUSCLE])
+    assert len(why) == 1 and 'middle_deltoid.b0' in why[0]
+
+
+def test_fit_command_says_when_the_fitted_model_fails_the_trial_solve(
+        monkeypatch, capsys, changed, tmp_path):
+    """The file is written with DOES NOT SOLVE in its header, and the command exits 4."""
+    _, _, target = changed
+    path = tmp_path / 'target.csv'
+    write_target(str(path), ANGLES, target.moment_arm, target.length)
+    reason = 'middle_deltoid: the solver cannot pose the muscle at theta = 1.237 rad (...)'
+    monkeypatch.setattr(problem, 'unsolvable', lambda model, names: (reason,))
+    out = tmp_path / 'fitted.yaml'
+    args = argparse.Namespace(config=SHOULDER_3D, muscle=[MUSCLE], target=[str(path)],
+                              free='insertion_axial', out=str(out), plot=str(tmp_path / 'f.png'),
+                              max_nfev=None, bound=None)
+    assert fit.main(args) == fit.EXIT_NOT_SOLVABLE == 4
+    err = capsys.readouterr().err
+    assert f'fitted model not accepted: {reason}' in err and 'exit code 4' in err
+    assert f'DOES NOT SOLVE: {reason}' in out.read_text()

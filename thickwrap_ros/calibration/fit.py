@@ -23,6 +23,10 @@ the file's order).
   evaluations (``--max-nfev``, status 0) rather than on a tolerance, the command still
   writes the model where it stopped, says that the fit did not converge and exits 3
   (``EXIT_NOT_CONVERGED``).
+- The residuals see the target angles only. When a fitted muscle cannot be posed somewhere
+  in its joint's range (the trial solve of the node and ``sweep``, ``problem.unsolvable``),
+  the command writes the model with ``DOES NOT SOLVE`` in its header, names the muscle and
+  the angle and exits 4 (``EXIT_NOT_SOLVABLE``); a figure whose sweep fails is not drawn.
 
 What the shoulder preset's fit showed about the planar model is in ``docs/calibration.md``.
 """
@@ -32,7 +36,7 @@ from __future__ import annotations
 import os
 import sys
 
-from .problem import fit_model
+from .problem import fit_model, UNSOLVED
 from .report import plot, report
 from .targets import read_target
 from ..model import model_file as mf
@@ -40,6 +44,9 @@ from ..model import model_file as mf
 #: Exit code of ``fit`` when least_squares stopped on its evaluation cap (status 0): the
 #: model is written where it stopped, and the fit has not converged.
 EXIT_NOT_CONVERGED = 3
+#: Exit code of ``fit`` when a fitted muscle fails the trial solve over its joint's range
+#: (``problem.unsolvable``): the model is written, and the node and ``sweep`` refuse it.
+EXIT_NOT_SOLVABLE = 4
 
 
 def _targets(model: mf.ModelFile, muscles, paths) -> dict:
@@ -92,6 +99,7 @@ def main(args) -> int:
     stopped = '' if result.converged else (
         f'NOT CONVERGED: stopped on the cap of {result.evaluations} residual evaluations\n'
     )
+    stopped += ''.join(f'DOES NOT SOLVE: {why}\n' for why in result.unsolved)
     header = (
         f'{os.path.basename(args.config)} with {", ".join(targets)} fitted to '
         f'{", ".join(os.path.basename(paths[n]) for n in targets)} by python -m thickwrap_ros '
@@ -99,21 +107,35 @@ def main(args) -> int:
     )
     with open(args.out, 'w', encoding='utf-8') as fh:
         fh.write(mf.dump(result.model, header))
-    made = []
+    made, unmade = [], []
     try:
         for n, png in pngs.items():
-            plot(png, result.model.muscle(n), targets[n],
-                 f'{n}: target {os.path.basename(paths[n])}')
-            made.append(png)
+            try:
+                plot(png, result.model.muscle(n), targets[n],
+                     f'{n}: target {os.path.basename(paths[n])}')
+                made.append(png)
+            except UNSOLVED as exc:
+                unmade.append(f'figure: {png} not drawn: {n} cannot be posed at every '
+                              f'angle of the figure ({exc})')
     except ImportError:
-        made = []
+        made, unmade = [], ['figure: matplotlib not installed, no PNG']
     print(text)
     print(f'\nfitted model file ({args.out}):')
     print(mf.dump(result.model), end='')
     for png in made:
         print(f'figure: {png}', file=sys.stderr)
-    if not made:
-        print('figure: matplotlib not installed, no PNG', file=sys.stderr)
+    for line in unmade:
+        print(line, file=sys.stderr)
+    if not result.solvable:
+        for why in result.unsolved:
+            print(f'fitted model not accepted: {why}', file=sys.stderr)
+        print(
+            f'the fit sees the target angles only, and {args.out} cannot be posed at every '
+            "angle of the joint's range: the node and sweep refuse it. Keep the geometry from "
+            f'that edge with --bound or free fewer keys, and fit again (exit code '
+            f'{EXIT_NOT_SOLVABLE})',
+            file=sys.stderr,
+        )
     if not result.converged:
         cap = (f'--max-nfev {args.max_nfev}' if args.max_nfev is not None
                else f'the default cap, 100 per free parameter ({100 * len(result.x)})')
@@ -124,8 +146,9 @@ def main(args) -> int:
             f'or raise --max-nfev (exit code {EXIT_NOT_CONVERGED})',
             file=sys.stderr,
         )
-        return EXIT_NOT_CONVERGED
-    return 0
+    if not result.solvable:
+        return EXIT_NOT_SOLVABLE
+    return 0 if result.converged else EXIT_NOT_CONVERGED
 
 
 def add_parser(sub) -> None:

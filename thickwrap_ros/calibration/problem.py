@@ -376,11 +376,17 @@ class FitResult(NamedTuple):
     evaluations: int
     message: str
     status: int = 1  # least_squares' status: 0 stopped on the evaluation cap, > 0 converged
+    unsolved: tuple = ()  # why a fitted muscle fails the trial solve (``unsolvable``)
 
     @property
     def converged(self) -> bool:
         """Return whether least_squares met a tolerance (not stopped on its cap)."""
         return self.status > 0
+
+    @property
+    def solvable(self) -> bool:
+        """Return whether every fitted muscle passes the trial solve of the node and ``sweep``."""
+        return not self.unsolved
 
     @property
     def spec(self) -> mf.MuscleSpec:
@@ -390,6 +396,24 @@ class FitResult(NamedTuple):
     @property
     def sweep(self) -> Sweep:
         return self.sweeps[0]
+
+
+def unsolvable(model: mf.ModelFile, names) -> tuple:
+    """
+    Return why each named muscle fails the trial solve over its joint's range, if it does.
+
+    The residuals see the target angles only; the node, ``sweep`` and ``load_model`` accept
+    a muscle only when it is posed at ``model_file.TRIAL_ANGLES`` angles over the joint's
+    range (``model_file.check_solvable``), so a fitted geometry that cannot be posed between
+    the target angles is named here (each item: the loader's message).
+    """
+    out = []
+    for n in names:
+        try:
+            mf.check_solvable(model.muscle(n))
+        except mf.ModelFileError as exc:
+            out.append(str(exc))
+    return tuple(out)
 
 
 def _n_residuals(target: Target) -> int:
@@ -416,7 +440,9 @@ def fit_model(
     Planar and 3-D muscles alike (a model file of either kind, or both): a 3-D muscle is
     swept by ``Tracker3D`` (``tracker``; ``integrator`` 'reference' for its reference warm
     step, anything else for the compiled one where numba is installed), and a geometry it
-    cannot pose at a target angle takes ``PENALTY`` as a planar one does.
+    cannot pose at a target angle takes ``PENALTY`` as a planar one does. The fitted muscles
+    are then put through the trial solve (``unsolvable``): ``FitResult.unsolved`` says why
+    one fails it.
     """
     names = tuple(targets)
     rest = {n: None if t.length is None else float(t.length[0]) for n, t in targets.items()}
@@ -490,6 +516,7 @@ def fit_model(
         int(res.nfev),
         str(res.message),
         int(res.status),
+        unsolvable(fitted, names),
     )
 
 

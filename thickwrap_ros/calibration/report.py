@@ -7,7 +7,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .problem import FitResult, Sweep, sweep
+from .problem import FitResult, Sweep, sweep, UNSOLVED
 from .targets import Target
 from ..model import model_file as mf
 from ..solver.muscle import muscle_force
@@ -90,7 +90,10 @@ def report(result: FitResult, targets: dict) -> str:
         target = targets[name]
         e = errors(s, target)
         spec = result.model.muscle(name)
-        passive = passive_at_rest(spec)
+        try:
+            passive = passive_at_rest(spec)
+        except UNSOLVED as exc:
+            passive = f'not posed at theta = 0 ({exc})'
         lo, hi = (math.degrees(target.angle[k]) for k in (0, -1))
         lines.append(f'  {name}: over {len(target.angle)} angles, {lo:g} to {hi:g} deg')
         lines.append(
@@ -102,8 +105,11 @@ def report(result: FitResult, targets: dict) -> str:
                 f'    length:               RMS {1e3 * e.length_rms:.3f} mm, '
                 f'max {1e3 * e.length_max:.3f} mm'
             )
-        lines.append(
-            f'    passive force, arm hanging (theta = 0), zero excitation: {passive:.3f} N '
-            f'({100 * passive / spec.hill.max_isometric_force:.2f} % of F_max)'
-        )
+        if isinstance(passive, str):
+            lines.append(f'    passive force, arm hanging (theta = 0): {passive}')
+        else:
+            lines.append(
+                f'    passive force, arm hanging (theta = 0), zero excitation: {passive:.3f} N '
+                f'({100 * passive / spec.hill.max_isometric_force:.2f} % of F_max)'
+            )
     return '\n'.join(lines)
