@@ -142,9 +142,16 @@ def test_moment_arms_3d_figure(save_figure):
 RIGID_SEGMENTS = 0.098408
 
 
-def test_fit_refuses_a_3d_model_file_by_its_muscle():
-    from thickwrap_ros.calibration.problem import fit_model
-    from thickwrap_ros.model.spec import ConfigError
+def test_fit_takes_a_3d_model_file():
+    """``fit`` on the 3-D preset, to its own sweep: it stays where it starts (test_fit_3d.py)."""
+    from thickwrap_ros.calibration.problem import fit_model, sweep
+    from thickwrap_ros.calibration.targets import Target
 
-    with pytest.raises(ConfigError, match='middle_deltoid: a 3-D muscle.*fit takes planar'):
-        fit_model(load_model(SHOULDER_3D), {'middle_deltoid': None}, ['middle_deltoid.l0'])
+    model = load_model(SHOULDER_3D)
+    m = model.muscle('middle_deltoid')
+    angles = np.radians(np.arange(0.0, 121.0, 10.0))
+    s = sweep(m, angles)
+    res = fit_model(model, {m.name: Target(angles, s.moment_arm, s.length)},
+                    ['middle_deltoid.insertion_axial'])
+    assert res.converged and res.solvable and res.spec.spatial
+    assert res.x[0] == pytest.approx(m.insertion_axial, abs=1e-9)
