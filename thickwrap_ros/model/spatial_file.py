@@ -198,12 +198,3 @@ def require_same_kind(old, new, tool: str) -> None:
         raise ConfigError(
             f'{", ".join(c.name for c in changed)}: the change makes it {kind}; {tool} keeps '
             'a model planar or 3-D as it started: restart it with the new model file')
-
-
-def require_planar(muscles, tool: str) -> None:
-    """Refuse 3-D muscles (a ``ConfigError`` naming them) where ``tool`` takes planar ones only."""
-    spatial = [m.name for m in muscles if m.spatial]
-    if spatial:
-        raise ConfigError(
-            f'{", ".join(spatial)}: a 3-D muscle (a 3-D surface, joint axis or point); {tool} '
-            'takes planar model files only: python -m thickwrap_ros sweep solves 3-D ones')
