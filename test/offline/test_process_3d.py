@@ -23,6 +23,7 @@ def test_a_bag_through_process_on_a_3d_model(cli, tmp_path):
     out = tmp_path / 'out'
     r = cli('process', '--config', SHOULDER_3D, bag_dir, '--out', str(out))
     assert r.returncode == 0, r.stderr[-3000:]
+    assert '200 samples (0 not OK), one by one through the 3-D channel' in r.stderr, r.stderr
     cfg = load_muscles(SHOULDER_3D)[0]
     assert cfg.spatial
     table = pq.read_table(out / f'{cfg.name}.parquet')

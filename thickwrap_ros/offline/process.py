@@ -420,13 +420,12 @@ def cmd_process(args) -> int:
     finally:
         bar.close()
     files = write(args.out, st, rec, results, args.csv, not args.no_review, not args.no_plots)
-    for r in results:
+    for r, cfg in zip(results, st.muscles):
         bad = len(r.columns['status']) - int((r.columns['status'] == 0).sum())
-        print(
-            f'{r.name}: {len(r.columns["status"])} samples ({bad} not OK), '
-            f'{r.compiled} by the compiled path, {r.seconds:.2f} s',
-            file=sys.stderr,
-        )
+        path = ('one by one through the 3-D channel (its warm step compiled)' if cfg.spatial
+                else f'{r.compiled} by the compiled path')
+        print(f'{r.name}: {len(r.columns["status"])} samples ({bad} not OK), {path}, '
+              f'{r.seconds:.2f} s', file=sys.stderr)
     if rec.skipped:
         print(f'skipped {rec.skipped} JointState messages without {st.joint_name!r}',
               file=sys.stderr)
