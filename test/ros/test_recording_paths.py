@@ -85,6 +85,14 @@ def test_a_write_that_fails_mid_run_ends_the_file_and_the_node_goes_on(tmp_path)
     def failed():
         return 'Rerun recording stopped' in log_path.read_text()
 
+    def take(timeout):
+        """Take every state that has come (one a spin), waiting up to timeout for the first."""
+        n = len(states)
+        rclpy.spin_once(peer, timeout_sec=timeout)
+        while len(states) != n:
+            n = len(states)
+            rclpy.spin_once(peer, timeout_sec=0.0)
+
     def send(k):
         m = JointState()
         m.header.stamp.sec, m.header.stamp.nanosec = 1000 + k // 1000, (k % 1000) * 1_000_000
@@ -99,7 +107,7 @@ def test_a_write_that_fails_mid_run_ends_the_file_and_the_node_goes_on(tmp_path)
             for _ in range(20):
                 send(k)
                 k += 1
-            rclpy.spin_once(peer, timeout_sec=0.02)
+            take(0.02)
         assert failed(), log_path.read_text()[-3000:]
         answered_at_failure = len(states)
         end = time.monotonic() + 60.0
@@ -131,5 +139,5 @@ def test_a_write_that_fails_mid_run_ends_the_file_and_the_node_goes_on(tmp_path)
                  for s in states}
     both = [(published[round(t, 6)], v) for t, v in zip(stamps, lengths)
             if round(t, 6) in published]
-    assert len(both) >= 100  # (the peer, spun once per 20 messages, takes only some)
+    assert len(both) >= 100  # (the states the peer took while the file was written)
     assert all(a == b for a, b in both)
