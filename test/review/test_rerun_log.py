@@ -338,6 +338,33 @@ def test_a_write_that_fails_mid_run_ends_the_file_at_its_last_whole_batch(tmp_pa
     assert stamps[-1] == pytest.approx(float(kept.group(2)), abs=1e-3)
 
 
+def test_a_backlog_that_reaches_the_writer_at_once_is_written_in_bounded_batches(
+        tmp_path, cfg, movement):
+    # the node's queue holds seconds of samples and contours (the node or the machine
+    # stalled) and hands them over at once: a failed write still keeps the batches before it
+    errors = []
+    probe = RerunLogger(str(tmp_path / 'static.rrd'), [cfg], curves={})
+    probe.close()
+    static = os.path.getsize(probe.path)
+    limit = static + 600_000  # about 1.5 s of the 4 s fed, paced or not
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, hard))  # the writer inherits it
+    try:
+        log = RerunLogger(str(tmp_path / 'b.rrd'), [cfg], curves={}, flush_period=600.0,
+                          on_error=errors.append)
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+    feed(log, cfg.name, movement)  # 4 s at 1 kHz with its contours, into the queue
+    log.close()  # and all of it to the writer in one go
+    assert len(errors) == 1 and 'File too large' in errors[0], errors
+    kept = re.search(r'kept deltoid (\d+) samples up to stamp ([0-9.]+) s', errors[0])
+    assert kept, errors[0]
+    stamps, _ = read_rrd(log.path).series[f'series/status/{cfg.name}']
+    assert len(stamps) == int(kept.group(1)) > 500
+    np.testing.assert_allclose(stamps, [s[0] for s in movement.samples[:len(stamps)]],
+                               atol=1e-6)
+
+
 def test_a_file_cut_inside_a_write_is_recovered_up_to_its_last_whole_message(tmp_path, cfg):
     from thickwrap_ros.review.reader import recover
 

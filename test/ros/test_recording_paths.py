@@ -69,7 +69,7 @@ def _limit_file_size(limit: int):
 
 def test_a_write_that_fails_mid_run_ends_the_file_and_the_node_goes_on(tmp_path):
     rrd = tmp_path / 'limited.rrd'
-    limit = 600_000  # the static entities and a few seconds of samples
+    limit = 1_200_000  # the static entities (0.1 MB) and about 2 s of samples (0.5 MB a second)
     log_path = tmp_path / 'node.log'
     with open(log_path, 'w') as log_file:
         node = subprocess.Popen(

@@ -267,7 +267,9 @@ def write_review(path: str, st: Settings, results, rec: bag.Recording | None = N
     from ..review.logger import FIELDS, RerunLogger
 
     errors = []
-    log = RerunLogger(path, list(st.muscles), on_error=errors.append)
+    # batches by time alone: a write that fails fails ``process`` whatever the file kept, and
+    # bigger chunks make a smaller file
+    log = RerunLogger(path, list(st.muscles), on_error=errors.append, file_batch_bytes=0)
 
     def finish():
         log.close()

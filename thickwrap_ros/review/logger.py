@@ -7,7 +7,7 @@ API for the node::
 
     log = RerunLogger(path, configs, curves=None, connect='', max_mb=1024.0,
                       flush_period=0.25, on_error=None, on_info=None, file_batch_s=0.25,
-                      python='')
+                      file_batch_bytes=131072, python='')
     log.sample(muscle, t, status, in_contact, message, values)   # every answered sample
     log.samples(muscle, t, status, in_contact, messages, values) # many at once (offline)
     log.contour(muscle, t, contour, joint_centre, insertion)     # at the contour rate
@@ -29,8 +29,12 @@ API for the node::
   ``<stem>_002.rrd``, ..., each complete with the static entities and the blueprint.
 - ``flush_period`` [s]: how often this process hands the samples to the writer (and so
   the live viewer's delay); ``file_batch_s`` [s]: how often the writer writes them to the
-  file (one chunk per entity). The two together bound what a crash of the whole process
-  group can lose (see :mod:`thickwrap_ros.review.writer`).
+  file (one chunk per entity), or sooner once ``file_batch_bytes`` of input are pending
+  (0: by time alone, bigger chunks and a smaller file). They bound what a crash of the
+  whole process group, or a write that fails, can lose (see
+  :mod:`thickwrap_ros.review.writer`): this process sends its rows and contours in records
+  of at most half ``file_batch_bytes``, so that a backlog (the flusher held up for
+  seconds) still reaches the file in bounded batches.
 - ``python``: the interpreter that runs the writer ('' = this one), e.g. the venv of
   ``scripts/setup_rerun_venv.sh`` for a node whose numpy rerun-sdk does not accept; the
   writer needs only rerun-sdk, numpy and this package's ``recording`` module.
@@ -103,11 +107,13 @@ FIELDS = NUMERIC_NAMES
 #: ``values_of(reading)``: the ``values`` tuple of a ``Reading``, in the order of ``FIELDS``.
 values_of = numeric_values
 OK = 0
-#: Most rows of one ``samples`` block in one record to the writer.
-BLOCK_ROWS = 100_000
-#: How often [s] the samples go to the writer, and how often it writes them to the file.
+#: Most bytes of rows (or contours) in one record to the writer without a byte bound.
+BLOCK_BYTES = 1 << 24
+#: How often [s] the samples go to the writer, and how often (or after how many bytes of
+#: input) it writes them to the file.
 FLUSH_PERIOD_S = 0.25
 FILE_BATCH_S = 0.25
+FILE_BATCH_BYTES = 128 * 1024
 
 
 class _Block(NamedTuple):
@@ -127,7 +133,8 @@ def _xyz(p) -> tuple:
 
 
 def header(path: str, configs, curves: dict, connect: str, max_size: int,
-           file_batch_s: float = FILE_BATCH_S) -> dict:
+           file_batch_s: float = FILE_BATCH_S,
+           file_batch_bytes: int = FILE_BATCH_BYTES) -> dict:
     """Build the writer's first record: only Python built-ins, arrays as float64 bytes."""
     muscles = []
     for k, cfg in enumerate(configs):
@@ -160,6 +167,7 @@ def header(path: str, configs, curves: dict, connect: str, max_size: int,
         'connect': connect or '',
         'max_bytes': max_size,
         'file_batch_s': float(file_batch_s),
+        'file_batch_bytes': int(file_batch_bytes),
         'fields': list(FIELDS),
         'muscles': muscles,
     }
@@ -184,6 +192,7 @@ class RerunLogger:
         on_error=None,
         on_info=None,
         file_batch_s: float = FILE_BATCH_S,
+        file_batch_bytes: int = FILE_BATCH_BYTES,
         python: str = '',
     ):
         configs = list(configs)
@@ -213,7 +222,8 @@ class RerunLogger:
             env=env,
         )
         self.path = str(path)
-        self._send(header(path, configs, curves, connect, size, file_batch_s))
+        self._record_bytes = file_batch_bytes // 2 if file_batch_bytes > 0 else BLOCK_BYTES
+        self._send(header(path, configs, curves, connect, size, file_batch_s, file_batch_bytes))
         answer = self._proc.stdout.readline().decode(errors='replace').strip()
         if not answer.startswith('ok '):
             self._proc.stdin.close()
@@ -340,34 +350,40 @@ class RerunLogger:
                 per.setdefault(muscle, []).append(rows)
         for m, rows in per.items():
             data = np.concatenate(rows).astype('<f8')
-            for lo in range(0, len(data), BLOCK_ROWS):
-                self._send(('e', m, data[lo:lo + BLOCK_ROWS].tobytes()))
+            step = max(1, self._record_bytes // (8 * data.shape[1]))
+            for lo in range(0, len(data), step):
+                self._send(('e', m, data[lo:lo + step].tobytes()))
 
     def _send_rows(self, per: dict) -> None:
         for m, (answered, ok_rows, events) in per.items():
             if answered:
-                a = np.array(answered, dtype='<f8').tobytes()
-                r = np.array(ok_rows, dtype='<f8').reshape(-1, self._width).tobytes()
-                self._send(('s', m, a, r, events))
+                self._send_samples(m, np.array(answered, dtype='<f8'),
+                                   np.array(ok_rows, dtype='<f8').reshape(-1, self._width),
+                                   events)
+
+    def _send_samples(self, muscle: str, answered: np.ndarray, rows: np.ndarray,
+                      events: list) -> None:
+        """Send answered rows, their OK rows and events in records of ``_record_bytes``."""
+        step = max(1, self._record_bytes // (8 * (3 + self._width)))
+        ok_before = np.concatenate([[0], np.cumsum(answered[:, 1] == OK)])
+        for lo in range(0, len(answered), step):
+            hi = min(lo + step, len(answered))
+            self._send(('s', muscle, answered[lo:hi].tobytes(),
+                        rows[ok_before[lo]:ok_before[hi]].tobytes(), events if lo == 0 else []))
 
     def _send_block(self, b: _Block) -> None:
-        """Send a ``samples`` block as records of at most BLOCK_ROWS rows."""
-        if b.muscle not in self._last_status:
+        """Send a ``samples`` block (its events found here) by ``_send_samples``."""
+        if b.muscle not in self._last_status or not len(b.t):
             return
-        for lo in range(0, len(b.t), BLOCK_ROWS):
-            t, status = b.t[lo:lo + BLOCK_ROWS], b.status[lo:lo + BLOCK_ROWS]
-            ok = status == OK
-            answered = np.column_stack([t, status, b.in_contact[lo:lo + BLOCK_ROWS]])
-            rows = np.column_stack([t[ok], b.values[lo:lo + BLOCK_ROWS][ok]])
-            last = self._last_status[b.muscle]
-            before = np.concatenate([[-1 if last is None else last], status[:-1]])
-            events = [
-                (float(t[k]), int(status[k]), str(b.messages[lo + k] or ''))
-                for k in np.flatnonzero(status != before)
-            ]
-            self._last_status[b.muscle] = int(status[-1])
-            self._send(('s', b.muscle, answered.astype('<f8').tobytes(),
-                        rows.astype('<f8').tobytes(), events))
+        ok = b.status == OK
+        answered = np.column_stack([b.t, b.status, b.in_contact]).astype('<f8')
+        rows = np.column_stack([b.t[ok], b.values[ok]]).astype('<f8')
+        last = self._last_status[b.muscle]
+        before = np.concatenate([[-1 if last is None else last], b.status[:-1]])
+        events = [(float(b.t[k]), int(b.status[k]), str(b.messages[k] or ''))
+                  for k in np.flatnonzero(b.status != before)]
+        self._last_status[b.muscle] = int(b.status[-1])
+        self._send_samples(b.muscle, answered, rows, events)
 
     def _flush_contours(self) -> None:
         n = len(self._contours)
@@ -384,8 +400,15 @@ class RerunLogger:
                                      np.ascontiguousarray(c, dtype='<f8').tobytes(),
                                      _xyz(j), _xyz(ins)))
         for m, items in cont.items():
-            if items:
-                self._send(('c', m, items))
+            group, size = [], 0
+            for item in items:
+                group.append(item)
+                size += len(item[2])
+                if size >= self._record_bytes:
+                    self._send(('c', m, group))
+                    group, size = [], 0
+            if group:
+                self._send(('c', m, group))
 
     def _send(self, record) -> None:
         if self._broken:

@@ -12,8 +12,9 @@ the node's numpy version nor the solver, only rerun-sdk and a numpy it accepts.
 Protocol (one pickle after another on stdin):
 
 - first the header ``dict`` (see :func:`thickwrap_ros.review.logger.header`): ``path``,
-  ``connect``, ``max_bytes``, ``file_batch_s``, ``fields``, ``muscles`` (name, colour,
-  origin, joint centre, surface semi-axes, characteristic curves); the writer reserves a
+  ``connect``, ``max_bytes``, ``file_batch_s``, ``file_batch_bytes``, ``fields``,
+  ``muscles`` (name, colour, origin, joint centre, surface semi-axes, characteristic
+  curves); the writer reserves a
   fresh file (never overwriting one), writes the static entities to it and answers one
   line on stdout, ``ok <path>`` or ``error <reason>`` (the file cannot be written);
 - then ``('s', muscle, answered, ok_rows, events)``: ``answered`` is float64 bytes of rows
@@ -35,13 +36,15 @@ Past ``max_bytes`` the writer closes the file and goes on in ``<stem>_001.rrd``,
 the blueprint, and announces every new file with a line ``file <path>`` on stdout.
 
 The file stream writes a muscle's rows every ``FILE_BATCH_S`` (one chunk per entity and
-batch) and flushes them to the file at once; the files carry no footer (the footer's chunk
-manifest would grow the writer's memory with every batch). So a writer killed outright
-(SIGKILL, with the node's whole process group) loses at most the last batch and what was
-still in the node's queue; the file it leaves is readable up to its last whole message
-(``rerun rrd optimize`` copies that part into a file with a footer). Why, with the
-measured figures, is in ``docs/performance.md``; ``python -m thickwrap_ros bench
---writer-only`` prints the writer's RSS growth.
+batch), or sooner once ``FILE_BATCH_BYTES`` of input are pending (the header's
+``file_batch_bytes``; 0: by time alone), so that a backlog reaching the writer at once (the
+node or the machine stalled) is not one batch. It flushes each batch to the file at once;
+the files carry no footer (the footer's chunk manifest would grow the writer's memory with
+every batch). So a writer killed outright (SIGKILL, with the node's whole process group)
+loses at most the last batch and what was still in the node's queue; the file it leaves
+is readable up to its last whole message (``rerun rrd optimize`` copies that part into a
+file with a footer). Why, with the measured figures, is in ``docs/performance.md``;
+``python -m thickwrap_ros bench --writer-only`` prints the writer's RSS growth.
 
 A write that fails (a full disk, a file-size limit) ends the file where its last whole
 batch ended, and the writer says so in one line on stdout, ``failed <path>: <reason>;
@@ -76,6 +79,10 @@ MOMENT_ARM_DISPLAY_SCALE = 25.0
 FLUSH_TIMEOUT_S = 10.0
 #: Seconds of samples the file stream collects before it writes them (one chunk per entity).
 FILE_BATCH_S = 0.25
+#: Bytes of input (float64 rows and contours as they come) after which the file stream
+#: writes them without waiting for ``FILE_BATCH_S``: about 0.5 s of one muscle at 1 kHz with
+#: its contours at 30 Hz (65 kB of input, 120 kB of file, every 0.25 s).
+FILE_BATCH_BYTES = 128 * 1024
 
 # entity roots
 SHOULDER = 'shoulder'
@@ -250,8 +257,8 @@ class Writer:
 
     Two recording streams with one recording id: ``rec`` writes the file, ``live`` (when
     ``connect`` is set) streams to a viewer. The live stream gets every record at once; the
-    file stream gets a muscle's rows in batches of ``FILE_BATCH_S`` (one chunk per entity
-    and batch), each flushed to the file before the next.
+    file stream gets a muscle's rows in batches of ``FILE_BATCH_S`` or ``FILE_BATCH_BYTES``
+    (one chunk per entity and batch), each flushed to the file before the next.
     """
 
     def __init__(self, head: dict):
@@ -264,6 +271,7 @@ class Writer:
         self.max_bytes = int(head.get('max_bytes') or 0)
         self.write_footer = bool(head.get('write_footer', False))
         self.batch_s = float(head.get('file_batch_s', FILE_BATCH_S))
+        self.batch_bytes = int(head.get('file_batch_bytes', FILE_BATCH_BYTES))  # 0: none
         if self.connect:
             rr.GrpcSink(self.connect)  # raises on a malformed URL, before any file exists
         self.first = reserve(head['path'])  # raises OSError on an unwritable path
@@ -275,6 +283,7 @@ class Writer:
         # answered, rows, contours, EMG rows
         self._pending = {m: ([], [], [], []) for m in self.muscles}
         self._last_batch = time.monotonic()
+        self._pending_bytes = 0
         self.kept = {m: [0, None] for m in self.muscles}  # answered samples on disk, last stamp
         self._size = 0  # bytes of the current file up to its last whole batch
         self.failed = None  # the reason the file stopped, once a write failed
@@ -499,6 +508,7 @@ class Writer:
         if pend is not None and self.rec is not None:
             pend[0].append(ans)
             pend[1].append(rows)
+            self._pending_bytes += ans.nbytes + rows.nbytes
         for event in events:
             for rec in (self.rec, self.live):
                 if rec is not None:
@@ -514,6 +524,7 @@ class Writer:
         pend = self._pending.get(muscle)
         if pend is not None and self.rec is not None:
             pend[2].extend(items)
+            self._pending_bytes += sum(len(item[2]) for item in items)
         self._maybe_flush()
 
     def emg(self, muscle: str, data: bytes) -> None:
@@ -523,8 +534,9 @@ class Writer:
         if self.live is not None:
             self._send_emg(self.live, muscle, rows)
         pend = self._pending.get(muscle)
-        if pend is not None:
+        if pend is not None and self.rec is not None:
             pend[3].append(rows)
+            self._pending_bytes += rows.nbytes
         self._maybe_flush()
 
     def _send_emg(self, rec, muscle: str, rows: np.ndarray) -> None:
@@ -545,12 +557,14 @@ class Writer:
         self._maybe_flush()
 
     def _maybe_flush(self) -> None:
-        if time.monotonic() - self._last_batch >= self.batch_s:
+        if (0 < self.batch_bytes <= self._pending_bytes
+                or time.monotonic() - self._last_batch >= self.batch_s):
             self.flush_file()
 
     def flush_file(self, roll: bool = True) -> None:
         """Write the pending rows to the file, one chunk per entity; roll over when full."""
         self._last_batch = time.monotonic()
+        self._pending_bytes = 0
         if self.rec is None:
             return
         if roll and any(pend[0] for pend in self._pending.values()):
