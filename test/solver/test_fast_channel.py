@@ -1,7 +1,11 @@
 """The node's compiled per-sample path answers a stream exactly as the pure channel does."""
 
 import dataclasses
+import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -102,3 +106,36 @@ def test_a_compile_failure_turns_the_compiled_call_off_and_answers_through_the_c
         a, b = pure.step(*s), fast.step(*s)
         assert (b.status, b.length, b.moment_arm) == (a.status, a.length, a.moment_arm)
     assert fast.compiled == 0
+
+
+@pytest.mark.skipif(not jit.JIT, reason='numba disabled: no compiled path')
+@pytest.mark.parametrize('config', ['thesis', 'config/shoulder.yaml'])
+def test_after_the_warm_up_a_streams_first_sample_loads_no_compiled_code(config):
+    # a fresh interpreter: what this one has loaded says nothing of what warm_up loads
+    path = thesis_config_path() if config == 'thesis' else config
+    code = (
+        'import json\n'
+        'from numba.core import dispatcher\n'
+        'from thickwrap_ros.model.presets import load_muscles\n'
+        'from thickwrap_ros.solver.fast_channel import FastChannel\n'
+        f'channels = [FastChannel(m.channel("auto")) for m in load_muscles({path!r})]\n'
+        'for ch in channels:\n'
+        '    ch.channel.warm_up()\n'
+        '    ch.warm_up()\n'
+        'loads = []\n'
+        'real = dispatcher.Dispatcher._compile_for_args\n'
+        'def counted(self, *args, **kws):\n'
+        '    loads.append(self.py_func.__qualname__)\n'
+        '    return real(self, *args, **kws)\n'
+        'dispatcher.Dispatcher._compile_for_args = counted\n'
+        'status = [[int(ch.step(1.0 + 1e-3 * k, 0.5 + 1e-3 * k, None, 0.5).status)\n'
+        '           for k in range(3)] for ch in channels]\n'
+        'print(json.dumps([loads, status]))\n'
+    )
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    r = subprocess.run([sys.executable, '-c', code], cwd=root, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    loads, status = json.loads(r.stdout.splitlines()[-1])
+    assert status == [[0, 0, 0]] * len(status)  # answered, the first one by a cold solve
+    assert loads == [], loads

@@ -140,12 +140,17 @@ class MuscleChannel:
         self.last_theta = None
 
     def warm_up(self) -> None:
-        """Solve mid-range and a step on (compiles the fast path's warm step), then forget it."""
-        tr = self.tracker
-        mid = 0.5 * (tr.min_angle + tr.max_angle)
-        tr.update(mid)
-        tr.update(mid + WARM_UP_STEP)
-        tr.reset()
+        """
+        Answer mid-range and a step on, 1 ms later, then forget the stream.
+
+        Every compiled function a sample takes (the tracker's cold and warm step, the
+        checks, the activation, the Hill model) is then loaded: a stream's first sample is a
+        cold solve (about 0.7 ms), not also the loading of numba's cache (about 20 ms).
+        """
+        mid = 0.5 * (self.tracker.min_angle + self.tracker.max_angle)
+        self.step(0.0, mid, None, 0.5)
+        self.step(1e-3, mid + WARM_UP_STEP, None, 0.5)
+        self.reset()
 
     def step(self, t: float, theta: float, theta_dot: float | None, excitation: float,
              activation: float | None = None) -> Reading:
