@@ -14,9 +14,9 @@ Protocol (one pickle after another on stdin):
 - first the header ``dict`` (see :func:`thickwrap_ros.review.logger.header`): ``path``,
   ``connect``, ``max_bytes``, ``file_batch_s``, ``file_batch_bytes``, ``fields``,
   ``muscles`` (name, colour, origin, joint centre, surface semi-axes, characteristic
-  curves); the writer reserves a
-  fresh file (never overwriting one), writes the static entities to it and answers one
-  line on stdout, ``ok <path>`` or ``error <reason>`` (the file cannot be written);
+  curves); the writer reserves a fresh file (never overwriting one), writes the static
+  entities to it and answers one line on stdout, ``ok <path>`` or ``error <reason>`` (the
+  file cannot be written);
 - then ``('s', muscle, answered, ok_rows, events)``: ``answered`` is float64 bytes of rows
   ``(stamp, status, in_contact)`` for every answered sample, ``ok_rows`` float64 bytes of
   rows ``(stamp, *fields)`` for the OK samples, ``events`` a list of ``(stamp, status,
