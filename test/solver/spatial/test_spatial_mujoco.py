@@ -21,6 +21,7 @@ from thickwrap_ros.solver.spatial.solve3d import Model3D
 from thickwrap_ros.solver.spatial.surfaces import Cylinder, Sphere
 from thickwrap_ros.solver.spatial.tracker3d import Tracker3D
 from thickwrap_ros.solver.thickness import constant
+from thickwrap_ros.tools.mujoco_tendon import tendon_xml
 
 try:
     import mujoco
@@ -30,30 +31,9 @@ except ImportError:  # pragma: no cover - requirements-dev.txt installs it
 R = 0.03
 
 
-def _v(v):
-    return ' '.join(f'{float(x):.17g}' for x in v)
-
-
 def mujoco_tendon(surface, radius, drive, side):
-    """Return a MuJoCo model: site O, a wrap geom with a side site, a hinge carrying I."""
-    if isinstance(surface, Sphere):
-        geom = f'<geom name="w" type="sphere" size="{radius:.17g}" pos="{_v(surface.centre)}" '
-    else:
-        geom = (f'<geom name="w" type="cylinder" size="{radius:.17g} 1" '
-                f'pos="{_v(surface.centre)}" zaxis="{_v(surface.axis)}" ')
-    i0 = drive.insertion(0.0) - drive.centre
-    xml = f"""<mujoco><option gravity="0 0 0"/><worldbody>
-      <site name="O" pos="{_v(drive.origin)}"/>
-      {geom} contype="0" conaffinity="0"/>
-      <site name="side" pos="{_v(side)}"/>
-      <body name="humerus" pos="{_v(drive.centre)}">
-        <joint name="q" type="hinge" axis="{_v(drive.axis)}"/>
-        <geom type="sphere" size="0.001" mass="1" contype="0" conaffinity="0"/>
-        <site name="I" pos="{_v(i0)}"/>
-      </body></worldbody>
-      <tendon><spatial name="t"><site site="O"/><geom geom="w" sidesite="side"/>
-      <site site="I"/></spatial></tendon></mujoco>"""
-    m = mujoco.MjModel.from_xml_string(xml)
+    """Return (length, dL/dq) of MuJoCo's tendon at q, with the side site moved if given."""
+    m = mujoco.MjModel.from_xml_string(tendon_xml(surface, radius, drive, side))
     d = mujoco.MjData(m)
     k = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, 'side')
 

@@ -44,6 +44,7 @@ import time
 import numpy as np
 
 from .common import abduction
+from ..mujoco_tendon import tendon_xml
 from ...solver.spatial.drive import JointDrive
 from ...solver.spatial.solve3d import Model3D
 from ...solver.spatial.surfaces import Cylinder, EllipticCylinder, Sphere
@@ -129,10 +130,6 @@ class Planar:
         self.channel.run(self.t[lo:hi], theta[lo:hi], self.theta_dot[lo:hi], self.u[lo:hi])
 
 
-def _v(v) -> str:
-    return ' '.join(f'{float(x):.17g}' for x in v)
-
-
 class MuJoCo:
     """MuJoCo's spatial tendon O -> wrap geom (with a side site) -> I on a hinge."""
 
@@ -140,23 +137,8 @@ class MuJoCo:
         import mujoco
 
         self.mj = mujoco
-        if isinstance(surface, Sphere):
-            geom = f'type="sphere" size="{surface.radius:.17g}" pos="{_v(surface.centre)}"'
-        else:
-            geom = (f'type="cylinder" size="{surface.radius:.17g} 1" pos="{_v(surface.centre)}"'
-                    f' zaxis="{_v(surface.axis)}"')
-        xml = f"""<mujoco><option gravity="0 0 0"/><worldbody>
-          <site name="O" pos="{_v(drive.origin)}"/>
-          <geom name="w" {geom} contype="0" conaffinity="0"/>
-          <site name="side" pos="{_v(sides[0])}"/>
-          <body name="humerus" pos="{_v(drive.centre)}">
-            <joint name="q" type="hinge" axis="{_v(drive.axis)}"/>
-            <geom type="sphere" size="0.001" mass="1" contype="0" conaffinity="0"/>
-            <site name="I" pos="{_v(drive.insertion(0.0) - drive.centre)}"/>
-          </body></worldbody>
-          <tendon><spatial name="t"><site site="O"/><geom geom="w" sidesite="side"/>
-          <site site="I"/></spatial></tendon></mujoco>"""
-        self.m = mujoco.MjModel.from_xml_string(xml)
+        self.m = mujoco.MjModel.from_xml_string(
+            tendon_xml(surface, surface.radius, drive, sides[0]))
         self.d = mujoco.MjData(self.m)
         self.length = np.full(len(theta), math.nan)
         self.sides = sides
