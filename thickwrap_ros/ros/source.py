@@ -17,9 +17,11 @@ recorded header stamp; with ``loop`` the recording starts again and its stamps g
 forward by one recording length (plus one sample interval) per pass, so a subscriber never
 sees time go back. It stops after ``cycles`` cycles (0 runs until interrupted; for a bag, a
 cycle is one pass). The cycle starts when ``joint_states`` has a subscriber, or after
-``wait_for_subscriber_s`` (with ``require_subscriber``, it exits 1 instead). At its end it
-logs how many JointState messages it published. With ``use_sim_time`` it warns while no
-``/clock`` has arrived: its timer does not run until one does. Topic names are relative, so
+``wait_for_subscriber_s`` (with ``require_subscriber``, it exits 1 instead). At its end, with
+``require_subscriber``, it waits up to ``DRAIN_S`` for the awaited node to say in /diagnostics
+that it received every sample, then logs how many JointState messages it published. With
+``use_sim_time`` it warns while no ``/clock`` has arrived: its timer does not run until one
+does. Topic names are relative, so
 the source follows its namespace.
 Parameters: ``config.SOURCE_PARAMS``, defaults in
 ``config/abduction_source.yaml``.
@@ -29,6 +31,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
@@ -47,6 +50,11 @@ from ..model.spec import ConfigError
 
 #: Wait after the awaited subscriber is matched before the first sample [s].
 MATCH_SETTLE_S = 0.3
+#: Longest wait at the end for the awaited node to report that it took the last sample [s]
+#: (with require_subscriber; it reports in /diagnostics once a second). A best-effort sample
+#: still in flight when the publisher goes can be lost: seen with the last one, on a loaded
+#: machine.
+DRAIN_S = 5.0
 #: Period of the replay timer [s]: a message is published at the first tick after it is due.
 BAG_TICK = 0.001
 #: With use_sim_time, warn every this many seconds of wall time while no /clock has come [s].
@@ -99,6 +107,7 @@ class AbductionSource(parameters.NamesUnknownParameters, Node):
             self.loop_ns = int(span + step)  # one recording plus one sample interval
         self.js_pub = self.create_publisher(JointState, 'joint_states', 100)
         self.confirmed = False  # the awaited node has said that it sees this publisher
+        self.taken = -1  # JointState messages the awaited node has said it received
         if self.require_subscriber:
             self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.excitation_pubs = [
@@ -150,9 +159,16 @@ class AbductionSource(parameters.NamesUnknownParameters, Node):
             if st.hardware_id.rsplit('/', 1)[-1] != self.wait_for:
                 continue
             values = {kv.key: kv.value for kv in st.values}
-            seen = int(values.get('joint_state_publishers', '-1'))
+            if 'joint_state_publishers' not in values:
+                continue  # a muscle's or an excitation topic's status
+            seen = int(values['joint_state_publishers'])
             if seen >= self.count_publishers(self.js_pub.topic_name):
                 self.confirmed = True
+            self.taken = int(values.get('received', '-1'))
+
+    def drained(self) -> bool:
+        """Tell whether the awaited node has said it received every sample published."""
+        return self.taken >= self.k
 
     def _awaited_subscriber(self) -> bool:
         """
@@ -283,8 +299,12 @@ def main(args=None) -> int:
         executor = ros_init.executor(node)
         while rclpy.ok() and not node.done:
             executor.spin_once(timeout_sec=0.1)
-        if node.done:  # let the reliable subscribers take the last samples before leaving
-            node.js_pub.wait_for_all_acked(Duration(seconds=2.0))
+        if node.done:  # let the subscribers take the last samples before leaving
+            node.js_pub.wait_for_all_acked(Duration(seconds=2.0))  # the reliable ones
+            if node.require_subscriber:  # and the awaited node, whatever its QoS
+                end = time.monotonic() + DRAIN_S
+                while rclpy.ok() and not node.drained() and time.monotonic() < end:
+                    executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ConfigError as exc:
