@@ -43,7 +43,7 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, QoSProfile
@@ -160,7 +160,11 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
             history=qos_profile_sensor_data.history,
         )
         self.markers_pub = self.create_publisher(MarkerArray, 'markers', 10)
-        self.torque_pub = self.create_publisher(JointState, 'joint_torque', 100)
+        self._torque_wanted = False  # something subscribes to joint_torque
+        self.torque_pub = self.create_publisher(
+            JointState, 'joint_torque', 100,
+            event_callbacks=PublisherEventCallbacks(matched=self._on_torque_matched),
+        )
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._serve_hot_path(qos, p['contour_rate_hz'])
         self.get_logger().info(
@@ -543,6 +547,14 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
             f'{counts.dropped_stale} stale samples dropped so far, of {counts.received} '
             'received'))
 
+    def _on_torque_matched(self, info) -> None:
+        """
+        Note whether joint_torque has subscribers, from the middleware's matched event.
+
+        The sample path reads the flag: asking rcl for the count costs every sample.
+        """
+        self._torque_wanted = info.current_count > 0
+
     def _on_joint_state(self, msg: JointState) -> None:
         counts = self.counts
         counts.received += 1
@@ -579,7 +591,7 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
             counts.answered += 1
         # built and published only while something subscribes (as the contour): a DDS
         # write costs the sample path as much as the solve's Python around it
-        if all(r.ok for r in readings) and self.torque_pub.get_subscription_count():
+        if self._torque_wanted and all(r.ok for r in readings):
             torque = conversion.torque_bytes(self.frame_id, self.model.joint.name)
             self.torque_pub.publish(torque.pack(readings, stamp))
 

@@ -114,7 +114,7 @@ def bench_node(
     cpu_exit = math.nan
     try:
         end = time.monotonic() + 60.0
-        ready = {'node': 'thickwrap_node ready', 'relay': 'relay ready'}.get(pipeline)
+        ready = {'node': ']: ready: muscles', 'relay': 'relay ready'}.get(pipeline)
         while (
             ready
             and middle.poll() is None
