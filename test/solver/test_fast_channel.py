@@ -3,13 +3,13 @@
 import dataclasses
 import json
 import math
-import os
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
+from support import ROOT
 from thickwrap_ros.model.presets import load_muscles, thesis_config_path
 from thickwrap_ros.solver import jit
 from thickwrap_ros.solver.fast_channel import FastChannel
@@ -132,8 +132,7 @@ def test_after_the_warm_up_a_streams_first_sample_loads_no_compiled_code(config)
         '           for k in range(3)] for ch in channels]\n'
         'print(json.dumps([loads, status]))\n'
     )
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    r = subprocess.run([sys.executable, '-c', code], cwd=root, capture_output=True, text=True,
+    r = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True, text=True,
                        timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     loads, status = json.loads(r.stdout.splitlines()[-1])

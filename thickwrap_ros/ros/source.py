@@ -51,9 +51,8 @@ from ..model.spec import ConfigError
 #: Wait after the awaited subscriber is matched before the first sample [s].
 MATCH_SETTLE_S = 0.3
 #: Longest wait at the end for the awaited node to report that it took the last sample [s]
-#: (with require_subscriber; it reports in /diagnostics once a second). A best-effort sample
-#: still in flight when the publisher goes can be lost: seen with the last one, on a loaded
-#: machine.
+#: (with require_subscriber; it reports in /diagnostics once a second). A best-effort
+#: sample still in flight when the publisher goes can be lost (seen on a loaded machine).
 DRAIN_S = 5.0
 #: Period of the replay timer [s]: a message is published at the first tick after it is due.
 BAG_TICK = 0.001
