@@ -123,3 +123,51 @@ def test_serialized_samples_are_decoded_and_an_unreadable_one_is_counted():
         peer.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_a_subscription_added_while_the_reader_waits_is_served_and_released_at_stop():
+    """
+    The reader keeps its subscriptions in use between wake-ups; one added later joins them.
+
+    A subscription added after ``start`` is served on the reader's thread, one drained
+    ``before_samples`` too; after ``stop`` the node's subscriptions are destroyed at once
+    (none is left in use: the publishers see them go).
+    """
+    rclpy.init()
+    try:
+        node = rclpy.create_node('sample_reader_late')
+        peer = rclpy.create_node('sample_reader_late_peer')
+        samples, late, first = [], [], []
+        reader = SampleReader(node, Float64, '/reader_late_samples', samples.append, 100)
+        reader.start()
+        time.sleep(0.2)  # the thread waits on the sample subscription alone
+        reader.add_subscription(Float64, '/reader_late_other', late.append, 100)
+        reader.add_subscription(Float64, '/reader_late_first', first.append, 100,
+                                before_samples=True)
+        pubs = [peer.create_publisher(Float64, t, 100) for t in
+                ('/reader_late_samples', '/reader_late_other', '/reader_late_first')]
+        end = time.monotonic() + 20.0
+        while min(p.get_subscription_count() for p in pubs) < 1 and time.monotonic() < end:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        for k in range(1, 11):
+            for p in pubs:
+                p.publish(Float64(data=float(k)))
+        end = time.monotonic() + 20.0
+        while min(len(samples), len(late), len(first)) < 10 and time.monotonic() < end:
+            time.sleep(0.05)
+        reader.stop()
+        want = [float(k) for k in range(1, 11)]
+        assert [m.data for m in samples] == want
+        assert [m.data for m in late] == [m.data for m in first] == want
+        assert not reader._thread.is_alive()
+        for sub in list(node.subscriptions):
+            node.destroy_subscription(sub)
+        end = time.monotonic() + 20.0  # destroyed, not deferred: the publishers lose them
+        while max(p.get_subscription_count() for p in pubs) > 0 and time.monotonic() < end:
+            time.sleep(0.05)
+        assert [p.get_subscription_count() for p in pubs] == [0, 0, 0]
+        node.destroy_node()
+        peer.destroy_node()
+    finally:
+        rclpy.try_shutdown()

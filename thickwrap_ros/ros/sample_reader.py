@@ -27,6 +27,7 @@ clock jumps) stay with the executor.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
@@ -158,24 +159,41 @@ class SampleReader:
 
     def _run(self) -> None:
         name_os_thread('reader')
+        with contextlib.ExitStack() as held:
+            self._serve(held)
+
+    def _serve(self, held: contextlib.ExitStack) -> None:
+        """
+        Wait and answer until stopped; ``held`` keeps the waited-on subscriptions in use.
+
+        They are entered once for each set of entities, not at every wake-up: rclpy defers
+        the destruction of a subscription in use until it is released, here on return.
+        """
         context = self._node.context
         handle = self.subscription.handle
         events = tuple(self.subscription.event_handlers)
-        shape, wait_set, next_check = None, None, 0.0
+        shape, wait_set, handles, first, rest, next_check = None, None, (), [], (), 0.0
         while not self._stop.is_set() and context.ok():
             entities = self._entities
             subs, timers = entities
             try:
                 if entities is not shape:
+                    held.close()
+                    handles = (handle,) + tuple(sub.handle for sub in subs)
+                    for h in handles:
+                        held.enter_context(h)
+                    first = [sub for sub in subs if sub in self._first]
+                    rest = tuple((k, sub) for k, sub in enumerate(subs, start=1)
+                                 if sub not in self._first)
                     shape, next_check = entities, 0.0
-                    wait_set = _rclpy.WaitSet(1 + len(subs), 0, 0, 0, 0, 0, context.handle)
+                    wait_set = _rclpy.WaitSet(len(handles), 0, 0, 0, 0, 0, context.handle)
                 now = time.monotonic()
                 if now >= next_check:  # the timers that are due, and the events
                     self._serve_timers(timers)
                     self._poll_events(events)
                     next_check = now + 1e-9 * _timeout_ns(timers)
                 timeout_ns = int(1e9 * (next_check - time.monotonic()))
-                self._wake(wait_set, handle, subs, max(0, timeout_ns))
+                self._wake(wait_set, handles, first, rest, max(0, timeout_ns))
             except InvalidHandle:
                 if entities is not self._entities:
                     continue  # a timer was removed while the thread waited on it
@@ -188,28 +206,23 @@ class SampleReader:
                     )
                 return
 
-    def _wake(self, wait_set, handle, subs, timeout_ns: int) -> None:
-        """One wait on the subscriptions; then the samples (after ``first``), then the rest."""
-        handles = [handle] + [sub.handle for sub in subs]
-        entered = []
-        try:
-            for h in handles:
-                h.__enter__()
-                entered.append(h)
-            wait_set.clear_entities()
-            for h in handles:
-                wait_set.add_subscription(h)
-            wait_set.wait(timeout_ns)
-            first = self._first
-            self._drain(handle, [sub for sub in subs if sub in first])
-            for k, sub in enumerate(subs):
-                if sub not in first and wait_set.is_ready('subscription', 1 + k):
-                    got = sub.handle.take_message(sub.msg_type, False)
-                    if got is not None:
-                        self._call(sub.callback, got[0])
-        finally:
-            for h in reversed(entered):
-                h.__exit__(None, None, None)
+    def _wake(self, wait_set, handles, first, rest, timeout_ns: int) -> None:
+        """
+        One wait on the subscriptions; then the samples (after ``first``), then the rest.
+
+        ``handles``: the sample subscription's then the others', in the wait set's order;
+        ``rest``: (index in it, subscription) of those not in ``first``.
+        """
+        wait_set.clear_entities()
+        for h in handles:
+            wait_set.add_subscription(h)
+        wait_set.wait(timeout_ns)
+        self._drain(handles[0], first)
+        for k, sub in rest:
+            if wait_set.is_ready('subscription', k):
+                got = sub.handle.take_message(sub.msg_type, False)
+                if got is not None:
+                    self._call(sub.callback, got[0])
 
     def _serve_timers(self, timers) -> None:
         """Call the timers that are ready (on their own clocks: sim time too)."""
