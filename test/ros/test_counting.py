@@ -216,17 +216,31 @@ def test_a_node_behind_drops_the_stale_samples_and_answers_the_newest():
     assert 'stale samples dropped so far' in out
 
 
+def reader_threads(pid: int) -> list[int]:
+    """Return the ids of the threads of ``pid`` named ``reader`` (the node's sample thread)."""
+    out = []
+    for t in os.listdir(f'/proc/{pid}/task'):
+        with open(f'/proc/{pid}/task/{t}/comm', encoding='ascii') as fh:
+            if fh.read().strip() == 'reader':
+                out.append(int(t))
+    return out
+
+
 def test_a_node_throttled_by_a_cpu_hog_answers_the_newest_and_counts_the_stale():
     feed = Feed('-p', "rrd_path:=''", '-p', 'max_sample_age:=0.2')
     try:
         feed.send(LEAD_IN, pause=0.01)
         assert feed.spin_until(lambda: feed.counts().get('answered') == LEAD_IN, 60.0), \
             feed.counts()
-        # the node on one core at a low priority (nice 15), beside a busy process on that core:
-        # it gets a few per cent of the core, less than a 1 kHz stream needs; the stream goes
-        # on until the node is more than twice max_sample_age behind (however fast this
-        # process sends on a loaded machine), 30 s of samples at the most
-        tasks = [int(t) for t in os.listdir(f'/proc/{feed.proc.pid}/task')]
+        # the node's sample thread on one core at a low priority (nice 15), beside a busy
+        # process on that core: it gets a few per cent of the core, less than a 1 kHz stream
+        # needs. The middleware's threads are left as they are, so that the samples are
+        # received on time and wait in the reader's queue: with the whole node throttled,
+        # its middleware received them as late as the reader took them, none stale (seen
+        # once). The stream goes on until the node is more than twice max_sample_age
+        # behind (however fast this process sends on a loaded machine), 30 s at the most.
+        tasks = reader_threads(feed.proc.pid)
+        assert tasks, 'the node has no thread named reader'
         with Hog(1, {0}):
             for tid in tasks:
                 os.sched_setaffinity(tid, {0})
