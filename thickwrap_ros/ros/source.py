@@ -21,8 +21,7 @@ cycle is one pass). The cycle starts when ``joint_states`` has a subscriber, or 
 ``require_subscriber``, it waits up to ``DRAIN_S`` for the awaited node to say in /diagnostics
 that it received every sample, then logs how many JointState messages it published. With
 ``use_sim_time`` it warns while no ``/clock`` has arrived: its timer does not run until one
-does. Topic names are relative, so
-the source follows its namespace.
+does. Topic names are relative, so the source follows its namespace.
 Parameters: ``config.SOURCE_PARAMS``, defaults in
 ``config/abduction_source.yaml``.
 """
