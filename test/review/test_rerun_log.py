@@ -15,7 +15,7 @@ import pytest
 from thickwrap_ros.model.characteristic import Curves
 from thickwrap_ros.model.presets import load_muscles, thesis_config_path
 from thickwrap_ros.review.demo import abduction_samples, feed
-from thickwrap_ros.review.logger import FIELDS, RerunLogger, values_of
+from thickwrap_ros.review.logger import FIELDS, LIVE_PACE_S, RerunLogger, values_of
 from thickwrap_ros.review.reader import read_rrd
 
 T0 = 1.7e9
@@ -176,6 +176,23 @@ def test_every_sample_reaches_the_file_despite_sigint(tmp_path, cfg):
     stamps, lengths = read_rrd(log.path).series[f'series/length/{cfg.name}']
     np.testing.assert_array_equal(lengths, np.arange(n, dtype=float))
     np.testing.assert_allclose(stamps, T0 + 1e-3 * np.arange(n), atol=1e-6)
+
+
+def test_a_paced_writer_writes_what_an_unpaced_one_writes(tmp_path, cfg, movement):
+    recs = []
+    for pace in (0.0, LIVE_PACE_S):
+        log = RerunLogger(str(tmp_path / f'p{pace}.rrd'), [cfg], curves={}, flush_period=0.02,
+                          pace_s=pace)
+        feed(log, cfg.name, movement)
+        log.close()
+        recs.append(read_rrd(log.path))
+    plain, paced = recs
+    assert f'shoulder/{cfg.name}/outline' in paced.temporal
+    assert paced.temporal == plain.temporal
+    assert paced.series.keys() == plain.series.keys()
+    for key, (t, v) in plain.series.items():
+        np.testing.assert_array_equal(paced.series[key][0], t)
+        np.testing.assert_array_equal(paced.series[key][1], v)
 
 
 def test_dead_writer_is_reported_once_and_logging_goes_quiet(tmp_path, cfg):

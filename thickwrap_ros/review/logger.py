@@ -7,7 +7,7 @@ API for the node::
 
     log = RerunLogger(path, configs, curves=None, connect='', max_mb=1024.0,
                       flush_period=0.25, on_error=None, on_info=None, file_batch_s=0.25,
-                      file_batch_bytes=131072, python='')
+                      file_batch_bytes=131072, python='', pace_s=0.0)
     log.sample(muscle, t, status, in_contact, message, values)   # every answered sample
     log.samples(muscle, t, status, in_contact, messages, values) # many at once (offline)
     log.contour(muscle, t, contour, joint_centre, insertion)     # at the contour rate
@@ -35,6 +35,9 @@ API for the node::
   :mod:`thickwrap_ros.review.writer`): this process sends its rows and contours in records
   of at most half ``file_batch_bytes``, so that a backlog (the flusher held up for
   seconds) still reaches the file in bounded batches.
+- ``pace_s`` [s]: the writer's pause after each entity's chunk of a batch, so that its
+  work comes in slices between a live stream's samples (the node: ``LIVE_PACE_S``; 0, the
+  default, for an offline run, which waits for the writer at the end).
 - ``python``: the interpreter that runs the writer ('' = this one), e.g. the venv of
   ``scripts/setup_rerun_venv.sh`` for a node whose numpy rerun-sdk does not accept; the
   writer needs only rerun-sdk, numpy and this package's ``recording`` module.
@@ -114,6 +117,9 @@ BLOCK_BYTES = 1 << 24
 FLUSH_PERIOD_S = 0.25
 FILE_BATCH_S = 0.25
 FILE_BATCH_BYTES = 128 * 1024
+#: The node's ``pace_s``: about a tenth of a 1 kHz sample period after each of the some 20
+#: chunks of a batch, each 0.1 to 0.4 ms of the writer's work.
+LIVE_PACE_S = 3e-4
 
 
 class _Block(NamedTuple):
@@ -134,7 +140,7 @@ def _xyz(p) -> tuple:
 
 def header(path: str, configs, curves: dict, connect: str, max_size: int,
            file_batch_s: float = FILE_BATCH_S,
-           file_batch_bytes: int = FILE_BATCH_BYTES) -> dict:
+           file_batch_bytes: int = FILE_BATCH_BYTES, pace_s: float = 0.0) -> dict:
     """Build the writer's first record: only Python built-ins, arrays as float64 bytes."""
     muscles = []
     for k, cfg in enumerate(configs):
@@ -168,6 +174,7 @@ def header(path: str, configs, curves: dict, connect: str, max_size: int,
         'max_bytes': max_size,
         'file_batch_s': float(file_batch_s),
         'file_batch_bytes': int(file_batch_bytes),
+        'pace_s': float(pace_s),
         'fields': list(FIELDS),
         'muscles': muscles,
     }
@@ -194,6 +201,7 @@ class RerunLogger:
         file_batch_s: float = FILE_BATCH_S,
         file_batch_bytes: int = FILE_BATCH_BYTES,
         python: str = '',
+        pace_s: float = 0.0,
     ):
         configs = list(configs)
         if not configs:
@@ -223,7 +231,8 @@ class RerunLogger:
         )
         self.path = str(path)
         self._record_bytes = file_batch_bytes // 2 if file_batch_bytes > 0 else BLOCK_BYTES
-        self._send(header(path, configs, curves, connect, size, file_batch_s, file_batch_bytes))
+        self._send(header(path, configs, curves, connect, size, file_batch_s, file_batch_bytes,
+                          pace_s))
         answer = self._proc.stdout.readline().decode(errors='replace').strip()
         if not answer.startswith('ok '):
             self._proc.stdin.close()

@@ -12,7 +12,7 @@ the node's numpy version nor the solver, only rerun-sdk and a numpy it accepts.
 Protocol (one pickle after another on stdin):
 
 - first the header ``dict`` (see :func:`thickwrap_ros.review.logger.header`): ``path``,
-  ``connect``, ``max_bytes``, ``file_batch_s``, ``file_batch_bytes``, ``fields``,
+  ``connect``, ``max_bytes``, ``file_batch_s``, ``file_batch_bytes``, ``pace_s``, ``fields``,
   ``muscles`` (name, colour, origin, joint centre, surface semi-axes, characteristic
   curves); the writer reserves a fresh file (never overwriting one), writes the static
   entities to it and answers one line on stdout, ``ok <path>`` or ``error <reason>`` (the
@@ -49,6 +49,12 @@ file with a footer). Why, with the measured figures, is in ``docs/performance.md
 A write that fails (a full disk, a file-size limit) ends the file where its last whole
 batch ended, and the writer says so in one line on stdout, ``failed <path>: <reason>;
 kept <what>``; it reads and drops the rest of its input (the node goes on answering).
+
+The writer pauses ``pace_s`` after each entity's chunk of a batch (the node:
+``logger.LIVE_PACE_S``; offline: none): a batch is some 8 ms of work for the writer's
+threads, which, in one piece every 0.25 s, delayed a 1 kHz stream's samples at the node's
+input, at its output and at the next process by milliseconds (``docs/performance.md``); in
+slices, the stream's wake-ups find a core between them.
 
 SIGINT and SIGTERM are ignored: the writer ends at end of input, after the node's last
 record, so that a Ctrl-C delivered to the whole process group still leaves a complete file.
@@ -272,6 +278,7 @@ class Writer:
         self.write_footer = bool(head.get('write_footer', False))
         self.batch_s = float(head.get('file_batch_s', FILE_BATCH_S))
         self.batch_bytes = int(head.get('file_batch_bytes', FILE_BATCH_BYTES))  # 0: none
+        self.pace_s = float(head.get('pace_s', 0.0))
         if self.connect:
             rr.GrpcSink(self.connect)  # raises on a malformed URL, before any file exists
         self.first = reserve(head['path'])  # raises OSError on an unwritable path
@@ -543,8 +550,8 @@ class Writer:
         rr = self._rr
         times = [rr.TimeColumn(TIMELINE, timestamp=rows[:, 0])]
         for k, (_, series) in enumerate(EMG_VIEWS, start=1):
-            rec.send_columns(f'{EMG}/{series}/{muscle}', indexes=times,
-                             columns=rr.Scalars.columns(scalars=rows[:, k]))
+            self._columns(rec, f'{EMG}/{series}/{muscle}', indexes=times,
+                          columns=rr.Scalars.columns(scalars=rows[:, k]))
 
     def counts(self, topic: str, stamp: float, counts: dict) -> None:
         rr = self._rr
@@ -594,16 +601,22 @@ class Writer:
         rr = self._rr
         if len(ans):
             times = [rr.TimeColumn(TIMELINE, timestamp=ans[:, 0])]
-            rec.send_columns(f'{SERIES}/status/{muscle}', indexes=times,
-                             columns=rr.Scalars.columns(scalars=ans[:, 1]))
-            rec.send_columns(f'{SERIES}/in_contact/{muscle}', indexes=times,
-                             columns=rr.Scalars.columns(scalars=ans[:, 2]))
+            self._columns(rec, f'{SERIES}/status/{muscle}', indexes=times,
+                          columns=rr.Scalars.columns(scalars=ans[:, 1]))
+            self._columns(rec, f'{SERIES}/in_contact/{muscle}', indexes=times,
+                          columns=rr.Scalars.columns(scalars=ans[:, 2]))
         if len(rows):
             times = [rr.TimeColumn(TIMELINE, timestamp=rows[:, 0])]
             for k, name in enumerate(self.fields, start=1):
-                rec.send_columns(f'{SERIES}/{name}/{muscle}', indexes=times,
-                                 columns=rr.Scalars.columns(scalars=rows[:, k]))
+                self._columns(rec, f'{SERIES}/{name}/{muscle}', indexes=times,
+                              columns=rr.Scalars.columns(scalars=rows[:, k]))
             self._current_point(rec, muscle, rows)
+
+    def _columns(self, rec, path: str, indexes, columns) -> None:
+        """Send one entity's chunk of a batch, then pause ``pace_s`` (module docstring)."""
+        rec.send_columns(path, indexes=indexes, columns=columns)
+        if self.pace_s > 0.0:
+            time.sleep(self.pace_s)
 
     def _log_event(self, rec, muscle: str, stamp: float, status: int, message: str) -> None:
         rr = self._rr
@@ -629,8 +642,8 @@ class Writer:
         zero = np.zeros(len(sel))
         for key, k in (('moment_arm', k_r), ('line_of_action', k_loa)):
             pts = np.stack([sel[:, k_theta], sel[:, k], zero], axis=1)
-            rec.send_columns(f'{CURVES}/{muscle}/current/{key}', indexes=times,
-                             columns=rr.Points3D.columns(positions=pts))
+            self._columns(rec, f'{CURVES}/{muscle}/current/{key}', indexes=times,
+                          columns=rr.Points3D.columns(positions=pts))
 
     def _send_contours(self, rec, muscle: str, items) -> None:
         rr = self._rr
@@ -646,14 +659,14 @@ class Writer:
         base = f'{SHOULDER}/{muscle}'
         if self.muscles[muscle].get('spatial'):
             self._send_band(rec, base, times, items)
-        rec.send_columns(f'{base}/outline', indexes=times,
-                         columns=rr.LineStrips3D.columns(strips=outlines))
-        rec.send_columns(f'{base}/centerline', indexes=times,
-                         columns=rr.LineStrips3D.columns(strips=centres))
-        rec.send_columns(f'{base}/humerus', indexes=times,
-                         columns=rr.LineStrips3D.columns(strips=humeri))
-        rec.send_columns(f'{base}/insertion', indexes=times,
-                         columns=rr.Points3D.columns(positions=np.array(insertions)))
+        self._columns(rec, f'{base}/outline', indexes=times,
+                      columns=rr.LineStrips3D.columns(strips=outlines))
+        self._columns(rec, f'{base}/centerline', indexes=times,
+                      columns=rr.LineStrips3D.columns(strips=centres))
+        self._columns(rec, f'{base}/humerus', indexes=times,
+                      columns=rr.LineStrips3D.columns(strips=humeri))
+        self._columns(rec, f'{base}/insertion', indexes=times,
+                      columns=rr.Points3D.columns(positions=np.array(insertions)))
 
     def _send_band(self, rec, base: str, times, items) -> None:
         """Log the strand as a band: two triangles per step between outer and inner boundary."""
@@ -671,7 +684,7 @@ class Writer:
             *rr.Mesh3D.columns(triangle_indices=np.concatenate(tris)).partition(
                 [len(t) for t in tris]),
         ]
-        rec.send_columns(f'{base}/band', indexes=times, columns=columns)
+        self._columns(rec, f'{base}/band', indexes=times, columns=columns)
 
     def close(self) -> None:
         if self.rec is not None:

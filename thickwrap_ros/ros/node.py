@@ -60,7 +60,7 @@ from ..model.model_file import check_solvable, ModelFile, MuscleSpec
 from ..model.presets import config_directory, default_config_path, load_parameters
 from ..model.schema import KEYS, NODE_NAME, NODE_PARAMS
 from ..model.spec import coerce, ConfigError
-from ..review.logger import RerunLogger, values_of
+from ..review.logger import LIVE_PACE_S, RerunLogger, values_of
 from ..review.paths import resolve_rrd_path
 from ..review.threads import name_os_thread
 from ..solver import jit, kernels
@@ -374,6 +374,7 @@ class ThickWrapNode(parameters.NamesUnknownParameters, Node):
                 connect=p['rerun_connect'],
                 max_mb=p['rrd_max_mb'],
                 python=p['rerun_python'],
+                pace_s=LIVE_PACE_S,
                 on_error=log.error,
                 on_info=log.info,
             )
