@@ -35,9 +35,9 @@ API for the node::
   :mod:`thickwrap_ros.review.writer`): this process sends its rows and contours in records
   of at most half ``file_batch_bytes``, so that a backlog (the flusher held up for
   seconds) still reaches the file in bounded batches.
-- ``pace_s`` [s]: the writer's pause after each entity's chunk of a batch, so that its
-  work comes in slices between a live stream's samples (the node: ``LIVE_PACE_S``; 0, the
-  default, for an offline run, which waits for the writer at the end).
+- ``pace_s`` [s]: the writer's pause after about each millisecond of a batch's work, so
+  that its work comes in slices between a live stream's samples (the node: ``LIVE_PACE_S``;
+  0, the default, for an offline run, which waits for the writer at the end).
 - ``python``: the interpreter that runs the writer ('' = this one), e.g. the venv of
   ``scripts/setup_rerun_venv.sh`` for a node whose numpy rerun-sdk does not accept; the
   writer needs only rerun-sdk, numpy and this package's ``recording`` module.
@@ -117,8 +117,8 @@ BLOCK_BYTES = 1 << 24
 FLUSH_PERIOD_S = 0.25
 FILE_BATCH_S = 0.25
 FILE_BATCH_BYTES = 128 * 1024
-#: The node's ``pace_s``: about a tenth of a 1 kHz sample period after each of the some 20
-#: chunks of a batch, each 0.1 to 0.4 ms of the writer's work.
+#: The node's ``pace_s``: a third of a 1 kHz sample period after each millisecond of the
+#: writer's work (``writer.PACE_WORK_S``).
 LIVE_PACE_S = 3e-4
 
 

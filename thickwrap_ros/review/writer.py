@@ -50,11 +50,13 @@ A write that fails (a full disk, a file-size limit) ends the file where its last
 batch ended, and the writer says so in one line on stdout, ``failed <path>: <reason>;
 kept <what>``; it reads and drops the rest of its input (the node goes on answering).
 
-The writer pauses ``pace_s`` after each entity's chunk of a batch (the node:
-``logger.LIVE_PACE_S``; offline: none): a batch is some 8 ms of work for the writer's
-threads, which, in one piece every 0.25 s, delayed a 1 kHz stream's samples at the node's
-input, at its output and at the next process by milliseconds (``docs/performance.md``); in
-slices, the stream's wake-ups find a core between them.
+A paced writer (``pace_s`` > 0: the node's, ``logger.LIVE_PACE_S``; offline: none) pauses
+``pace_s`` after each entity's chunk that ends ``PACE_WORK_S`` or more of work since its
+last pause: a batch is some 8 ms of work for the writer's threads, which, in one piece
+every 0.25 s, delayed a 1 kHz stream's samples at the node's input, at its output and at
+the next process by milliseconds (``docs/performance.md``); in slices of about a
+millisecond, the stream's wake-ups find a core between them. (A pause after every chunk
+cost the writer half as much CPU again: each one starts cold.)
 
 SIGINT and SIGTERM are ignored: the writer ends at end of input, after the node's last
 record, so that a Ctrl-C delivered to the whole process group still leaves a complete file.
@@ -81,6 +83,8 @@ CURRENT_POINT_RATE_HZ = 30.0
 #: The moment-arm axis of that view is drawn this many times longer than the angle axis
 #: (a display transform; the logged values stay in metres and radians).
 MOMENT_ARM_DISPLAY_SCALE = 25.0
+#: Work [s] between two pauses of a paced writer (``pace_s``; module docstring).
+PACE_WORK_S = 1e-3
 #: Longest wait [s] for the sinks at the end of a file (a live viewer may be gone).
 FLUSH_TIMEOUT_S = 10.0
 #: Seconds of samples the file stream collects before it writes them (one chunk per entity).
@@ -279,6 +283,7 @@ class Writer:
         self.batch_s = float(head.get('file_batch_s', FILE_BATCH_S))
         self.batch_bytes = int(head.get('file_batch_bytes', FILE_BATCH_BYTES))  # 0: none
         self.pace_s = float(head.get('pace_s', 0.0))
+        self._worked_from = time.monotonic()  # since the last pause
         if self.connect:
             rr.GrpcSink(self.connect)  # raises on a malformed URL, before any file exists
         self.first = reserve(head['path'])  # raises OSError on an unwritable path
@@ -570,7 +575,7 @@ class Writer:
 
     def flush_file(self, roll: bool = True) -> None:
         """Write the pending rows to the file, one chunk per entity; roll over when full."""
-        self._last_batch = time.monotonic()
+        self._last_batch = self._worked_from = time.monotonic()
         self._pending_bytes = 0
         if self.rec is None:
             return
@@ -613,10 +618,11 @@ class Writer:
             self._current_point(rec, muscle, rows)
 
     def _columns(self, rec, path: str, indexes, columns) -> None:
-        """Send one entity's chunk of a batch, then pause ``pace_s`` (module docstring)."""
+        """Send one entity's chunk; pause ``pace_s`` once PACE_WORK_S passed (module docstring)."""
         rec.send_columns(path, indexes=indexes, columns=columns)
-        if self.pace_s > 0.0:
+        if self.pace_s > 0.0 and time.monotonic() - self._worked_from >= PACE_WORK_S:
             time.sleep(self.pace_s)
+            self._worked_from = time.monotonic()
 
     def _log_event(self, rec, muscle: str, stamp: float, status: int, message: str) -> None:
         rr = self._rr
